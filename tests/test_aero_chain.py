@@ -1,15 +1,20 @@
 """The aeroelastic chain on the packaged BWB (dzvload.aero.pipeline) and its CLI commands."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from dzvload.aero import config as cfgmod
 from dzvload.aero.aircraft import build_aircraft
 from dzvload.aero.coupled import freqresp, to_plant
 from dzvload.aero.pipeline import build_case, mode_displacement_loads, response_peaks, select_cases
 from dzvload.errors import InputError
+from dzvload.models.laws import sas_closed_loop
+
+STUDY = Path(__file__).resolve().parents[1] / "dzvload" / "data" / "studies" / "bwb_fem_pushpull.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -42,13 +47,24 @@ def _window_peak(peaks, lo, hi):
     return max(inside, key=lambda p: p[1])
 
 
+def _sas_loop_mc4(m):
+    """MC4's full model in the SAS loop with the study's gains (designed on the shipped 32-state plant)."""
+    spec = yaml.safe_load(STUDY.read_text())
+    g = next(c["sas"] for c in spec["mass_cases"] if c["id"] == 4)
+    return sas_closed_loop(to_plant(m.full), g)
+
+
 def test_eta_z_peaks_of_mass_case_4(bwb):
-    """Fig. 7: MC4's open-loop elevator -> eta_z-law response peaks at 5.94 and 12.58 rad/s
-    (first and second wing bending; the structure is tuned for it, benchmarks/tune_bwb_fem.py)."""
+    """Fig. 7: MC4's elevator -> eta_z-law response of the SAS aircraft (the paper's "original
+    aircraft", section 5) peaks at 5.94 and 12.58 rad/s (first and second wing bending; the outer
+    wing's mass and stiffness are tuned for it, benchmarks/tune_bwb_fem.py). Full 200-state model;
+    without the SAS the first peak lies 1 % higher."""
     _, m = bwb
-    pk = response_peaks(m.full, "eta_z_law", (1.0, 30.0))
+    pk = response_peaks(_sas_loop_mc4(m), "eta_z_law", (1.0, 30.0))
     assert _window_peak(pk, 3.0, 9.0)[0] == pytest.approx(5.94, rel=5e-3)
     assert _window_peak(pk, 9.0, 18.0)[0] == pytest.approx(12.58, rel=5e-3)
+    open_loop = response_peaks(m.full, "eta_z_law", (1.0, 30.0))
+    assert 5.94 < _window_peak(open_loop, 3.0, 9.0)[0] < 5.94 * 1.02
 
 
 def test_eta_z_peaks_move_down_with_fuel():
@@ -64,13 +80,14 @@ def test_eta_z_peaks_move_down_with_fuel():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "Fig. 7 shows only two peaks below 30 rad/s; on bwb_fem the second wing-bending mode (23.2 rad/s, "
-    "zeta 0.05) gives an eta_z-law peak (|G| 1003) larger than the first wing mode's (489), so the two "
-    "dominant peaks are 12.58 and 23.16 rad/s (the acceleration law weights it by omega^2; the outer "
-    "wing's stiffness/mass distribution would have to move it)"))
+    "Fig. 7 shows only two peaks below 30 rad/s; on bwb_fem the third wing-bending mode (23.2 rad/s, "
+    "zeta 0.05) gives an eta_z-law peak (|G| 874 with the SAS) larger than the first wing mode's (784), so "
+    "the two dominant peaks are 12.58 and 23.18 rad/s (the acceleration law weights it by omega^2; the "
+    "outer wing's stiffness/mass distribution would have to move it)"))
 def test_two_dominant_eta_z_peaks_of_mass_case_4(bwb):
     _, m = bwb
-    w = sorted(p[0] for p in sorted(response_peaks(m.full, "eta_z_law", (1.0, 30.0)), key=lambda p: -p[1])[:2])
+    pk = response_peaks(_sas_loop_mc4(m), "eta_z_law", (1.0, 30.0))
+    w = sorted(p[0] for p in sorted(pk, key=lambda p: -p[1])[:2])
     assert w[0] == pytest.approx(5.94, rel=5e-3)
     assert w[1] == pytest.approx(12.58, rel=5e-3)
 

@@ -81,8 +81,15 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
     if sas:
         from dzvload.models.laws import design_sas_gains_full
 
+        import numpy as np
+
+        from dzvload.models.laws import sas_gain_margins
+
         g = design_sas_gains_full(plant)
-        plant = to_plant(ss, name=plant.name, meta=dict(meta, sas_gains=g, sas_design="design_sas_gains_full"))
+        gm = {f"tau_{tau:g}_s": [None if not np.isfinite(v) else round(float(v), 4) for v in sas_gain_margins(plant, g, tau)]
+              for tau in (0.0, 0.05)}
+        plant = to_plant(ss, name=plant.name, meta=dict(meta, sas_gains=g, sas_design="design_sas_gains_full",
+                                                        sas_gain_margins_db=gm))
     return plant
 
 

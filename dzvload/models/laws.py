@@ -267,6 +267,24 @@ def sas_matrix(plant: Plant, gains: dict[str, float], tau: float = 0.0) -> np.nd
     return plant.A + np.outer(b, k_c) / (1.0 - k_d)
 
 
+def sas_closed_loop(plant: Plant, gains: dict[str, float]) -> Plant:
+    """Linear SAS loop on the full plant with the ideal actuator (``tau = 0``, the study's
+    actuator without its limits): input ``pilot`` [rad], the plant's outputs and states.
+
+    ``elevator = (pilot + k_c x) / (1 - k_d)`` with ``k_c = k_alpha C_alpha + k_q C_q`` and
+    ``k_d`` the same of the feedthroughs (:func:`sas_matrix`).
+    """
+    e = plant.index("elevator", "input")
+    ca, da = _rows(plant, "alpha")
+    cq, dq = _rows(plant, "q")
+    ka, kq = float(gains["k_alpha"]), float(gains.get("k_q", 0.0))
+    k_c, k_d = ka * ca + kq * cq, ka * da + kq * dq
+    a = sas_matrix(plant, gains, 0.0)
+    b, d = plant.B[:, [e]] / (1.0 - k_d), plant.D[:, [e]] / (1.0 - k_d)
+    return Plant(A=a, B=b, C=plant.C + d @ k_c[None, :], D=d, inputs=("pilot",), outputs=plant.outputs,
+                 states=plant.states, name=f"{plant.name}:SAS", meta=dict(plant.meta, law="sas", gains=dict(gains)))
+
+
 def flight_band_decay(poles: np.ndarray, band: float = 8.0, n_slow: int = 2) -> float:
     """Decay rate [1/s] of the flight-mechanics band of a closed loop: ``-max Re`` over the
     poles with ``|s| <= band`` [rad/s], leaving out the ``n_slow`` poles of smallest
@@ -283,31 +301,76 @@ def flight_band_decay(poles: np.ndarray, band: float = 8.0, n_slow: int = 2) -> 
     return float(np.min(-rest.real)) if rest.size else -top
 
 
+def sas_gain_margins(plant: Plant, gains: dict[str, float], tau: float = 0.0,
+                     k_range: tuple[float, float] = (0.05, 20.0)) -> tuple[float, float]:
+    """Gain margins [dB] of the SAS loop broken at the elevator command.
+
+    The loop gain is scaled by a factor K (``k_alpha, k_q -> K k_alpha, K k_q``); the loop is
+    stable for K in an interval around 1, and the margins are ``20 log10`` of its ends: the
+    lower one negative (how much less feedback destabilises: the pitch divergence of an
+    unstable airframe returns), the upper one positive. The interval is bracketed on a
+    geometric grid of ``k_range`` and its ends refined by bisection to 1e-6 in K; an end
+    outside ``k_range`` is reported as -inf / +inf. Both are NaN if K = 1 itself is unstable.
+    """
+    def stable(k: float) -> bool:
+        g = {"k_alpha": k * float(gains["k_alpha"]), "k_q": k * float(gains.get("k_q", 0.0))}
+        return bool(np.max(np.linalg.eigvals(sas_matrix(plant, g, tau)).real) < 0.0)
+
+    if not stable(1.0):
+        return float("nan"), float("nan")
+    lo_k, hi_k = np.geomspace(k_range[0], 1.0, 61)[::-1], np.geomspace(1.0, k_range[1], 61)
+
+    def edge(ks: np.ndarray) -> float:
+        good = 1.0
+        for k in ks[1:]:
+            if not stable(float(k)):
+                bad = float(k)
+                while abs(bad - good) > 1e-6 * good:
+                    mid = 0.5 * (good + bad)
+                    good, bad = (mid, bad) if stable(mid) else (good, mid)
+                return 20.0 * np.log10(0.5 * (good + bad))
+            good = float(k)
+        return float("inf") if ks[-1] > 1.0 else float("-inf")
+
+    return edge(lo_k), edge(hi_k)
+
+
 def design_sas_gains_full(plant: Plant, taus: tuple[float, ...] = (0.0, 0.05),
-                          gain_scales: tuple[float, ...] = (0.7, 1.0, 1.4), band: float = 8.0,
-                          k_max: tuple[float, float] = (12.0, 3.0), n_slow: int = 2) -> dict[str, float]:
-    """SAS gains for an open-loop unstable flexible plant, designed on the full-order loop.
+                          gain_scales: tuple[float, ...] = (0.5, 1.0, 2.0), band: float = 8.0,
+                          decay_min: float = 0.25, k_max: tuple[float, float] = (24.0, 3.0),
+                          n_slow: int = 2) -> dict[str, float]:
+    """Smallest SAS gains that meet a decay requirement on the full-order flexible loop.
 
     The residualised short period of :func:`design_sas_gains` fails on the aeroelastic
     chain's plants (``dzvload.aero``): their slowest aerodynamic lag (about 1.3 rad/s)
-    and the first wing mode (4-7 rad/s) sit in the short-period band, so the
+    and the first wing mode (5-6.5 rad/s) sit in the short-period band, so the
     quasi-static model misplaces the poles and its gains leave the pitch divergence
-    (a real pole at +0.9..+1.6 1/s) unstable. Here the gains maximise, over the box
-    ``0 <= k_alpha <= k_max[0]``, ``0 <= k_q <= k_max[1]``, the worst case over the
-    actuator time constants ``taus`` [s] and the loop-gain factors ``gain_scales``
-    (1.4 / 0.7: a 3 dB gain margin each way) of :func:`flight_band_decay` of the
-    full-order SAS loop (:func:`sas_matrix`): every pole stable, and the slowest pole of
-    the band ``|s| <= band`` (phugoid left out) as fast as possible. Search: a 25 x 13
-    grid, then bounded Nelder-Mead (deterministic).
+    (a real pole at +1.1..+1.5 1/s) unstable. Here the requirement is stated on the
+    full-order SAS loop (:func:`sas_matrix`) for every actuator time constant of ``taus``
+    [s] and every loop-gain factor of ``gain_scales`` (0.5 / 2: the 6 dB gain margin each
+    way of MIL-F-9490D; :func:`sas_gain_margins` measures the margins): every pole stable, and every pole of the band ``|s| <= band`` [rad/s] except the
+    ``n_slow`` slowest (the phugoid, which alpha and q feedback cannot move) decaying at
+    least as fast as ``decay_min`` [1/s] (:func:`flight_band_decay`). This includes the
+    first wing mode, which alpha and q feedback couple with the short period. Of the gains
+    in the box ``0 <= k_alpha <= k_max[0]``, ``0 <= k_q <= k_max[1]`` that meet it, the
+    smallest (in ``(k_alpha/k_max[0])^2 + (k_q/k_max[1])^2``) is returned: more gain buys
+    decay but spends actuator rate and couples the structure harder. Search: a 25 x 13
+    grid, Nelder-Mead on a penalised norm from the best grid point, then bisection back to
+    the requirement's boundary, and the gains rounded to 1e-4 of ``k_max`` where the
+    rounded gains still meet it (deterministic). When no gain in the box meets the
+    requirement, the gains of the largest worst-case decay are returned and
+    ``requirement_met`` is 0.
 
     Returns
     -------
     dict
         ``k_alpha`` [rad/rad], ``k_q`` [rad/(rad/s)] for ``elevator = pilot + k_alpha*alpha
-        + k_q*q``, and ``decay_rate`` [1/s] (the worst case of the criterion; > 0 means
-        every case is stable).
+        + k_q*q``; ``decay_rate`` [1/s] (the worst case of the criterion; > 0 means every case
+        is stable); ``decay_min`` [1/s]; ``requirement_met`` (1 or 0).
     """
     import scipy.optimize
+
+    scale = np.asarray(k_max, float)
 
     def worst(k) -> float:
         out = np.inf
@@ -317,11 +380,42 @@ def design_sas_gains_full(plant: Plant, taus: tuple[float, ...] = (0.0, 0.05),
                 out = min(out, flight_band_decay(np.linalg.eigvals(sas_matrix(plant, g, tau)), band, n_slow))
         return out
 
+    def size(k) -> float:
+        return float(np.sum((np.asarray(k, float) / scale) ** 2))
+
     grid = [(a, q) for a in np.linspace(0.0, k_max[0], 25) for q in np.linspace(0.0, k_max[1], 13)]
-    vals = [worst(g) for g in grid]
-    k0 = grid[int(np.argmax(vals))]
-    res = scipy.optimize.minimize(lambda k: -worst(k), k0, method="Nelder-Mead",
+    vals = np.array([worst(g) for g in grid])
+    feasible = [i for i in range(len(grid)) if vals[i] >= decay_min]
+    if not feasible:
+        k0 = grid[int(np.argmax(vals))]
+        res = scipy.optimize.minimize(lambda k: -worst(k), k0, method="Nelder-Mead",
+                                      bounds=[(0.0, k_max[0]), (0.0, k_max[1])],
+                                      options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 2000})
+        k = res.x if -res.fun >= vals.max() else np.asarray(k0, float)
+        return {"k_alpha": float(k[0]), "k_q": float(k[1]), "decay_rate": float(worst(k)),
+                "decay_min": float(decay_min), "requirement_met": 0}
+    k0 = np.asarray(grid[min(feasible, key=lambda i: (size(grid[i]), i))], float)
+
+    def penalised(k) -> float:
+        return size(k) + 10.0 * max(0.0, decay_min - worst(k)) / decay_min
+
+    res = scipy.optimize.minimize(penalised, k0, method="Nelder-Mead",
                                   bounds=[(0.0, k_max[0]), (0.0, k_max[1])],
-                                  options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 2000})
-    k = res.x if -res.fun >= max(vals) else np.asarray(k0, float)
-    return {"k_alpha": float(k[0]), "k_q": float(k[1]), "decay_rate": float(worst(k))}
+                                  options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 2000})
+    k = np.asarray(res.x, float)
+    if worst(k) < decay_min:                   # back onto the feasible side, along the segment to k0
+        good, bad = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (good + bad)
+            good, bad = (mid, bad) if worst(k0 + mid * (k - k0)) >= decay_min else (good, mid)
+        k = k0 + good * (k - k0)
+    if size(k) > size(k0):
+        k = k0
+    step = 1e-4 * scale                        # report gains to 1e-4 of the box (still meeting it)
+    for snap in (np.round, np.ceil):
+        ks = np.round(np.minimum(snap(k / step) * step, scale), 10)
+        if worst(ks) >= decay_min:
+            k = ks
+            break
+    return {"k_alpha": float(k[0]), "k_q": float(k[1]), "decay_rate": float(worst(k)),
+            "decay_min": float(decay_min), "requirement_met": 1}

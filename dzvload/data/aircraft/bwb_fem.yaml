@@ -5,11 +5,18 @@
 name: bwb_fem
 description: >
   Blended wing body of the NACRE/ACFA class (80 m span, 1520 m^2): stiff centre body
-  with spine, swept outer wings, engines on the aft centre body, fuel in centre and wing
-  tanks. The outer wing carries 15 kg/m^2 of non-structural mass (high-lift devices, systems:
-  mass 1140 / 210 kg/m, i_torsion 2.35e4 / 318 kg m at root / tip); the out-of-plane bending
-  stiffness of the outer wing (x0.680) and of the centre-body box (x2.566) is tuned so that mass
-  case 4's eta_z-law response peaks at 5.94 and 12.58 rad/s (benchmarks/tune_bwb_fem.py).
+  with spine, swept outer wings, engines on the aft centre body. Most of the fuel is in the
+  centre body (50 t of 64 t per side), as in BWB designs whose thick centre section holds the
+  tanks; 14 t is in the outer-wing box. The outer wing carries 25.90 kg/m^2 of non-structural
+  mass (leading- and trailing-edge devices, secondary structure, systems: mass 1314.47 / 253.62
+  kg/m, i_torsion 2.7098e4 / 384 kg m at root / tip, on 900 / 150 kg/m of box structure). The
+  non-structural mass and the out-of-plane bending stiffness of the outer wing (x0.7427 of the
+  initial estimate) are tuned so that mass case 4's eta_z-law response with the SAS in the loop
+  (the paper's "original aircraft") peaks at 5.94 and 12.58 rad/s: the first peak follows the
+  wing's mass, the second its stiffness; the centre-body box keeps x2.566 (see
+  benchmarks/tune_bwb_fem.py). With the earlier split (28 t in each wing) the first wing mode
+  fell to 4.35 rad/s at full fuel and coupled with the SAS short period (a closed-loop damping
+  ratio of 0.005 at 3 dB less gain); now it spans 6.5 (MC1) to 5.0 rad/s (MC7).
 flight:
   mach: 0.85
   dynamic_pressure: 11069.0     # Pa (paper, Fig. 4)
@@ -36,8 +43,8 @@ components:
     elements: [18]
     lifting: {axis_chord_fraction: 0.375, cl_alpha: auto}
     stations:
-      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 2.3959e+8, ei_in: 3.0e+11, mass: 1140.0, cg_aft: 0.6, i_torsion: 2.35e4}
-      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 4.7917e+6, ei_in: 6.0e+9, mass: 210.0, cg_aft: 0.3, i_torsion: 318.0}
+      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 2.6170e+8, ei_in: 3.0e+11, mass: 1314.47, cg_aft: 0.6, i_torsion: 2.7098e+4}
+      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 5.2338e+6, ei_in: 6.0e+9, mass: 253.62, cg_aft: 0.3, i_torsion: 384.05}
 point_masses:
   - {name: cockpit,  at: [4.0, 0.0, 0.5],  mass: 4000.0, component: spine}
   - {name: systems,  at: [8.0, 0.0, 0.0], mass: 12000.0, component: spine}
@@ -45,8 +52,8 @@ point_masses:
   - {name: engine,   at: [36.0, 5.0, 3.0], mass: 7000.0, inertia: [1.0e4, 3.0e4, 3.0e4], component: spine}
   - {name: fin,      at: [40.0, 10.0, 3.0], mass: 1500.0, component: centre_body}
 fuel_tanks:
-  - {name: centre_tank, component: centre_body, y_range: [0.0, 16.0], mass: 36000.0, cg_aft: -1.5, i_torsion: 3.0e4}
-  - {name: wing_tank,   component: wing, y_range: [16.0, 34.0], mass: 28000.0, cg_aft: 0.5, i_torsion: 4.0e3}
+  - {name: centre_tank, component: centre_body, y_range: [0.0, 16.0], mass: 50000.0, cg_aft: -1.5, i_torsion: 3.0e4}
+  - {name: wing_tank,   component: wing, y_range: [16.0, 34.0], mass: 14000.0, cg_aft: 0.5, i_torsion: 4.0e3}
 controls:
   elevator: {component: centre_body, y_range: [0.0, 8.0], chord_fraction: 0.15}
 sensors:

@@ -6,7 +6,7 @@
 #
 # Plants: dzvload/data/aircraft/bwb_fem/bwb_mc1..7.npz, 32 states each (u, w, theta, q,
 # 8 aerodynamic lag states, the 10 lowest elastic modes; the other 84 modes residualised,
-# exact at DC; within 1.0-1.5 % of the 200-state models up to 30 rad/s), written by
+# exact at DC; within 1.0-1.3 % of the 200-state models up to 30 rad/s), written by
 #
 #   dzvload model build --reduce 32 --method modal --sas --out dzvload/data/aircraft/bwb_fem/bwb.npz
 #
@@ -15,10 +15,15 @@
 # from dzvload/data/aircraft/bwb_fem.yaml (tests/test_study_bwb_fem.py rebuilds mass case 4
 # and compares). The SAS gains and static 1 g loads below are copied from the files' meta:
 # gains from dzvload.models.laws.design_sas_gains_full (the plants are open-loop unstable in
-# pitch, a real pole at +1.03..+1.62 1/s; the residualised short-period design does not
-# stabilise them), loads from the flexible 1 g trim (force summation, section 3.1).
+# pitch, a real pole at +1.08..+1.50 1/s; the residualised short-period design does not
+# stabilise them): the smallest (k_alpha, k_q) for which every loop with gain x0.5, x1, x2
+# (6 dB gain margin each way) and an ideal or 0.05 s actuator is stable and its flight-band
+# poles, the first wing mode included, decay at >= 0.25 1/s. The lower gain margin (-6.02 dB)
+# binds at mass cases 1-3, where alpha feedback alone meets the decay; with fuel the first wing
+# mode comes down towards the short period (7 rad/s closed loop) and pitch damping k_q enters.
+# Loads from the flexible 1 g trim (force summation, section 3.1).
 # Same controllers, actuator, manoeuvre and metrics as nacre_bwb_pushpull.yaml; time step 1 ms
-# (the surrogate study's 5 ms is too long for this loop's fastest pole).
+# (the surrogate study's 5 ms is too long for this loop's fastest pole, 145-295 1/s).
 # Units: SI, except fields ending in _deg / _deg_s. omega is always rad/s.
 
 name: bwb_fem_pushpull
@@ -39,38 +44,38 @@ mass_cases:                           # Table 1 fuel fractions; ids as in the su
   - id: 1
     fuel_fraction: 0.0
     plant: {file: ../aircraft/bwb_fem/bwb_mc1.npz}
-    sas: {k_alpha: 10.035694608768978, k_q: 3.0}
-    static_loads: {Fx: 378.0943480363949, Fy: -29751.273616435785, Fz: 163809.91671473897, Mx: 943990.9820423094, My: 85575.0640235355, Mz: -80069.96354838983}
+    sas: {k_alpha: 13.5312, k_q: 0.0702}
+    static_loads: {Fx: 436.0675892986335, Fy: -31331.000823752052, Fz: 153349.44869558568, Mx: 886235.9047032789, My: 153665.0748823178, Mz: -88754.77745161077}
   - id: 2
     fuel_fraction: 0.0625
     plant: {file: ../aircraft/bwb_fem/bwb_mc2.npz}
-    sas: {k_alpha: 9.735496600923135, k_q: 3.0}
-    static_loads: {Fx: 401.541573821033, Fy: -30742.59571274789, Fz: 158442.0911295271, Mx: 910179.9112524259, My: 127856.05069766649, Mz: -84706.0503685803}
+    sas: {k_alpha: 13.3128, k_q: 0.0}
+    static_loads: {Fx: 447.791202190949, Fy: -32010.53299640424, Fz: 152766.9201829355, Mx: 884513.5668678578, My: 169716.5055338962, Mz: -91518.11384668606}
   - id: 3
     fuel_fraction: 0.125
     plant: {file: ../aircraft/bwb_fem/bwb_mc3.npz}
-    sas: {k_alpha: 9.466326141357422, k_q: 3.0}
-    static_loads: {Fx: 424.9887996056532, Fy: -31733.920634474467, Fz: 153074.2978347662, Mx: 876369.2699972476, My: 170136.8390855412, Mz: -89342.15453881814}
+    sas: {k_alpha: 13.116, k_q: 0.0003}
+    static_loads: {Fx: 459.5148150832655, Fy: -32690.033612613246, Fz: 152184.03102522038, Mx: 882786.4151118034, My: 185770.16092420215, Mz: -94281.25557712279}
   - id: 4
     fuel_fraction: 0.25
     plant: {file: ../aircraft/bwb_fem/bwb_mc4.npz}
-    sas: {k_alpha: 9.002468232294348, k_q: 3.0}
-    static_loads: {Fx: 471.88325117490314, Fy: -33716.55690054813, Fz: 142338.55607519345, Mx: 808745.9431907177, My: 254699.35659198483, Mz: -98614.2805653579}
+    sas: {k_alpha: 12.768, k_q: 0.0}
+    static_loads: {Fx: 482.9620408678812, Fy: -34049.04384258173, Fz: 151018.35553893854, Mx: 879333.4992223987, My: 217876.82816412268, Mz: -99807.59534780646}
   - id: 5
     fuel_fraction: 0.5
     plant: {file: ../aircraft/bwb_fem/bwb_mc5.npz}
-    sas: {k_alpha: 8.286609184448846, k_q: 3.0}
-    static_loads: {Fx: 565.6721543134108, Fy: -37681.852076851006, Fz: 120867.33134639666, Mx: 673502.7040216269, My: 423822.8196101009, Mz: -117158.6701679801}
+    sas: {k_alpha: 12.2208, k_q: 0.4089}
+    static_loads: {Fx: 529.8564924371494, Fy: -36767.09909394392, Fz: 148687.40218266315, Mx: 872432.9172203452, My: 282087.7451119363, Mz: -110860.48642322647}
   - id: 6
     fuel_fraction: 0.75
     plant: {file: ../aircraft/bwb_fem/bwb_mc6.npz}
-    sas: {k_alpha: 7.754369761336566, k_q: 3.0}
-    static_loads: {Fx: 659.4610574519206, Fy: -41647.14985694905, Fz: 99396.13637525903, Mx: 538259.8511345512, My: 592946.1057462097, Mz: -135703.07524777806}
+    sas: {k_alpha: 11.8056, k_q: 0.9687}
+    static_loads: {Fx: 576.7509440063977, Fy: -39485.14387000725, Fz: 146356.3291086863, Mx: 865530.746754704, My: 346299.394734177, Mz: -121913.31338963409}
   - id: 7
     fuel_fraction: 1.0
     plant: {file: ../aircraft/bwb_fem/bwb_mc7.npz}
-    sas: {k_alpha: 7.339217714455133, k_q: 3.0}
-    static_loads: {Fx: 753.2499605904264, Fy: -45612.48077658123, Fz: 77925.32014165429, Mx: 403021.8129630836, My: 762067.2028420175, Mz: -154247.6718686022}
+    sas: {k_alpha: 11.476485328338761, k_q: 1.9576923137116586}
+    static_loads: {Fx: 623.6453955756459, Fy: -42203.1879225296, Fz: 144025.24776566995, Mx: 858628.4813442155, My: 410511.0859227989, Mz: -132966.1367189833}
 
 loop: sas                             # Fig. 6b position 1: alpha/q feedback, pilot signal = elevator command
 
