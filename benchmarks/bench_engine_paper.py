@@ -26,7 +26,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from common import STUDY, rel_errors, subprocess_time, timed, worst
+from common import CHAIN_STUDY, STUDY, rel_errors, subprocess_time, timed, worst
 
 from dzvload import runner
 from dzvload.sim import Actuator, ClosedLoop, simulate
@@ -56,9 +56,9 @@ def _subset(n_cases: int, total: int) -> list[int]:
 
 
 # ---------------------------------------------------------------- whole process
-def bench_process(quick: bool) -> dict:
-    """``dzvload run`` of the paper study as a whole process (with and without figures)."""
-    exe = [sys.executable, "-m", "dzvload.cli", "run", str(STUDY), "--quiet"]
+def bench_process(quick: bool, study: Path = STUDY) -> dict:
+    """``dzvload run`` of a study as a whole process (with and without figures)."""
+    exe = [sys.executable, "-m", "dzvload.cli", "run", str(study), "--quiet"]
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra, rep in (("no_plots", ["--no-plots"], 1 if quick else 3), ("with_plots", [], 1)):
@@ -283,6 +283,7 @@ def run(quick: bool) -> dict:
     """All paper-study benchmarks."""
     return {
         "process": bench_process(quick),
+        "process_bwb_fem": bench_process(quick, CHAIN_STUDY),
         "engine": bench_engine(quick),
         "first_call": bench_first_call(),
         "linear": bench_linear(quick),

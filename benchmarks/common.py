@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the test aircraft factories (tests/test_engine_plants.py)
 
 STUDY = ROOT / "studies" / "nacre_bwb_pushpull.yaml"
+CHAIN_STUDY = ROOT / "studies" / "bwb_fem_pushpull.yaml"   # the README's main command
 
 
 def machine() -> dict:

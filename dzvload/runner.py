@@ -221,6 +221,47 @@ def _surrogate(study, base_dir: Path, inputs: list) -> list[tuple[Optional[S.Mas
     return [(m, _SURROGATE_CACHE[(key, r)], w) for m, r, w in wanted]
 
 
+#: Shipped chain plants by mass case id (read once per process; immutable).
+_CHAIN_CACHE: dict[str, dict] = {}
+CHAIN_CASES = ("1", "2", "3", "4", "5", "6", "7")
+
+
+def _chain(study, inputs: list) -> list[tuple[Optional[S.MassCaseSpec], dict, str]]:
+    """``(spec or None, defaults, yaml path)`` of every mass case the study asks for, from the
+    shipped plants of the aeroelastic chain (``builtin: bwb_fem``). *defaults* holds the
+    plant, its SAS gains, 1 g loads, fuel fraction and name (from the file's meta); each
+    file read is recorded in *inputs*."""
+    from importlib.resources import files
+
+    from dzvload.models.io import read_npz
+
+    if study.mass_cases is None:
+        wanted = [(None, r, "aircraft") for r in CHAIN_CASES]
+    else:
+        wanted = []
+        for i, m in enumerate(study.mass_cases):
+            explicit = m.plant is not None and m.plant.case is not None
+            ref = str(m.plant.case if explicit else m.id)
+            if ref not in CHAIN_CASES:
+                w = f"mass_cases[{i}].plant.case" if explicit else f"mass_cases[{i}].id"
+                raise _err(InputError, w, repr(m.plant.case if explicit else m.id),
+                           f"a mass case of the built-in bwb_fem: {', '.join(CHAIN_CASES)}")
+            wanted.append((m, ref, f"mass_cases[{i}]"))
+    out = []
+    for m, ref, where in wanted:
+        path = Path(str(files("dzvload") / "data" / "aircraft" / "bwb_fem" / f"bwb_mc{ref}.npz"))
+        inputs.append(_input_record(f"aircraft (bwb_fem mass case {ref})", path, f"dzvload/data/aircraft/bwb_fem/{path.name}"))
+        if ref not in _CHAIN_CACHE:
+            plant = read_npz(path)
+            meta = plant.meta
+            _CHAIN_CACHE[ref] = {
+                "id": ref, "name": f"mass case {ref}", "fuel_fraction": meta.get("fuel_fraction"), "plant": plant,
+                "sas_gains": {k: meta["sas_gains"][k] for k in ("k_alpha", "k_q")}, "static_loads": meta["static_loads"],
+            }
+        out.append((m, _CHAIN_CACHE[ref], where))
+    return out
+
+
 def _default_surrogate_config() -> Optional[Path]:
     """The shipped surrogate configuration file (``dzvload/data/aircraft/``), if present."""
     from importlib.resources import files
@@ -420,7 +461,8 @@ def _mass_cases(study, base_dir: Path, inputs: list) -> list[ResolvedMassCase]:
     actuator = build_actuator(study)
     resolved = []
     if isinstance(study.aircraft, S.BuiltinAircraft):
-        for m, c, where in _surrogate(study, base_dir, inputs):
+        chain = study.aircraft.builtin == "bwb_fem"
+        for m, c, where in (_chain(study, inputs) if chain else _surrogate(study, base_dir, inputs)):
             mc_id = str(m.id) if m is not None else str(_attr(c, "id"))
             name = (m.name if m is not None and m.name else None) or str(_attr(c, "name", default=f"mass case {mc_id}"))
             fuel = m.fuel_fraction if m is not None and m.fuel_fraction is not None else _attr(c, "fuel_fraction")

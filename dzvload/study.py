@@ -54,12 +54,24 @@ class _Model(BaseModel):
 
 
 class BuiltinAircraft(_Model):
-    """The built-in NACRE-BWB surrogate of :mod:`dzvload.models` (seven mass cases, Table 1)."""
+    """A built-in aircraft with seven mass cases (Table 1).
 
-    builtin: Literal["nacre_bwb_surrogate"] = Field(description="Name of the built-in aircraft model.")
+    ``bwb_fem``: the BWB of the aeroelastic chain (:mod:`dzvload.aero`, paper section 3; the
+    shipped 32-state plants ``dzvload/data/aircraft/bwb_fem/bwb_mc<N>.npz`` with the SAS gains
+    and 1 g wing-root loads in their meta). ``nacre_bwb_surrogate``: the hand-made surrogate of
+    :mod:`dzvload.models` (analytic modes, fast; configurable by ``config``).
+    """
+
+    builtin: Literal["bwb_fem", "nacre_bwb_surrogate"] = Field(description="Name of the built-in aircraft model.")
     config: Optional[str] = Field(
-        None, description="Surrogate configuration YAML file (path relative to the study file); default: the shipped one."
+        None, description="nacre_bwb_surrogate only: surrogate configuration YAML file (path relative to the study file); default: the shipped one."
     )
+
+    @model_validator(mode="after")
+    def _config_only_for_surrogate(self) -> "BuiltinAircraft":
+        if self.builtin != "nacre_bwb_surrogate" and self.config is not None:
+            raise _Located(["config"], self.config, "only with builtin nacre_bwb_surrogate (bwb_fem is built by dzvload model build)")
+        return self
 
 
 class SignalMap(_Model):
@@ -528,6 +540,12 @@ class Study(_Model):
             for i, m in enumerate(self.mass_cases or []):
                 if m.plant is not None and (m.plant.file is not None or m.plant.prefix is not None):
                     raise _Located(["mass_cases", i, "plant"], m.plant.model_dump(exclude_none=True), "with the built-in aircraft only plant.case")
+            if self.loop.type == "cas" and self.aircraft.builtin == "bwb_fem":
+                for i, m in enumerate(self.mass_cases or []):
+                    if m.cas is None:
+                        raise _Located(["mass_cases", i, "cas"], None, "CAS gains {kp, ki, k_alpha}: the built-in bwb_fem has SAS gains only")
+                if not self.mass_cases:
+                    raise _Located(["loop"], "cas", "sas with builtin bwb_fem (it has SAS gains only; give mass_cases with cas gains for a CAS)")
         ts = self.maneuver.t_start_s
         if ts >= self.simulation.duration_s:
             raise _Located(["maneuver", "t_start_s"], ts, f"a start before the end of the simulation ({self.simulation.duration_s} s) [s]")

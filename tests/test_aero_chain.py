@@ -5,16 +5,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from dzvload.aero import config as cfgmod
 from dzvload.aero.aircraft import build_aircraft
 from dzvload.aero.coupled import freqresp, to_plant
 from dzvload.aero.pipeline import build_case, mode_displacement_loads, response_peaks, select_cases
 from dzvload.errors import InputError
+from dzvload.models.io import read_npz
 from dzvload.models.laws import sas_closed_loop
 
-STUDY = Path(__file__).resolve().parents[1] / "dzvload" / "data" / "studies" / "bwb_fem_pushpull.yaml"
+SHIPPED_MC4 = Path(__file__).resolve().parents[1] / "dzvload" / "data" / "aircraft" / "bwb_fem" / "bwb_mc4.npz"
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +49,7 @@ def _window_peak(peaks, lo, hi):
 
 def _sas_loop_mc4(m):
     """MC4's full model in the SAS loop with the study's gains (designed on the shipped 32-state plant)."""
-    spec = yaml.safe_load(STUDY.read_text())
-    g = next(c["sas"] for c in spec["mass_cases"] if c["id"] == 4)
+    g = read_npz(SHIPPED_MC4).meta["sas_gains"]
     return sas_closed_loop(to_plant(m.full), g)
 
 

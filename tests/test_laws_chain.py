@@ -36,8 +36,9 @@ def _cl_poles(plant, k_alpha, k_q, tau):
 
 @pytest.fixture(scope="module")
 def study_gains():
-    spec = yaml.safe_load(STUDY.read_text())
-    return {str(m["id"]): m["sas"] for m in spec["mass_cases"]}
+    """The gains the study uses (``aircraft: {builtin: bwb_fem}`` takes them from the files' meta)."""
+    assert yaml.safe_load(STUDY.read_text())["aircraft"] == {"builtin": "bwb_fem"}
+    return {str(i): {k: read_npz(FILES[i - 1]).meta["sas_gains"][k] for k in ("k_alpha", "k_q")} for i in range(1, 8)}
 
 
 @pytest.mark.parametrize("i", range(1, 8))

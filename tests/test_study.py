@@ -89,7 +89,7 @@ def test_loop_shorthand():
         ({"simulation__dt_s": 0.0}, "simulation.dt_s: 0.0 - input should be greater than 0"),
         ({"simulation__record": ["q", "q"]}, "simulation.record: ['q', 'q'] - signal 'q' listed twice"),
         ({"foo": 1}, "foo: unknown key - allowed keys: name, description, aircraft, mass_cases, controllers"),
-        ({"aircraft__builtin": "x"}, "aircraft.builtin: 'x' - input should be 'nacre_bwb_surrogate'"),
+        ({"aircraft__builtin": "x"}, "aircraft.builtin: 'x' - input should be 'bwb_fem' or 'nacre_bwb_surrogate'"),
         ({"aircraft__bogus": 1}, "aircraft.bogus: unknown key - allowed keys: builtin, config"),
         ({"aircraft": {"file": "x.npz"}}, "aircraft.signals: missing - required"),
         ({"mass_cases": [{"id": 1}, {"id": 1}]}, "mass_cases[1].id: 1 - unique mass case ids (also used by mass_cases[0])"),

@@ -8,6 +8,8 @@
   (solve_ivp, the tau -> 0 limit): loads and elevator within 1e-4 of their peaks.
 * The closed-loop mode that the DZV shaper (5.94 rad/s, zeta 0.1) is designed for is
   present in mass case 4 of the chain (laws + eigenvalues, not the shaper's own code).
+* ``aircraft: {builtin: bwb_fem}`` is the same as naming the shipped files with the gains and
+  loads of their meta (a second path through the runner), and its bad input is refused.
 """
 
 from __future__ import annotations
@@ -53,10 +55,6 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt():
     assert np.max(err) < 1e-4, dict(zip(red.outputs, err))  # rounding: ~2e-6 between processes
     for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation):
         assert shipped.meta["static_loads"][k] == pytest.approx(float(v), rel=1e-4, abs=1e-2)
-    # the study file carries the same static loads
-    spec = yaml.safe_load(STUDY.read_text())
-    mc4 = next(mc for mc in spec["mass_cases"] if mc["id"] == 4)
-    assert mc4["static_loads"] == pytest.approx(shipped.meta["static_loads"], rel=1e-12)
     # the ROM matches the full model within the stated error up to 30 rad/s
     assert max(m.rom_error.values()) < 0.02
 
@@ -93,3 +91,56 @@ def test_chain_closed_loop_mode_near_the_dzv_design_frequency(run4):
     assert abs(w[i] - 5.94) < 0.15 and 0.05 < z[i] < 0.3
     j = int(np.argmin(np.abs(w - 12.58)))
     assert abs(w[j] - 12.58) < 0.2
+
+
+def _as_files_study(tmp_path, ids=("4",)):
+    """The study with the shipped plants given as model files, gains and loads written out."""
+    spec = yaml.safe_load(STUDY.read_text())
+    names = ("alpha", "q", "theta", "nz_cg", "nz_tip_left", "nz_tip_right", "eta_z_law", "Fx", "Fy", "Fz", "Mx", "My", "Mz")
+    spec["aircraft"] = {"signals": {"elevator": "elevator", "outputs": {n: n for n in names}}}
+    spec["mass_cases"] = []
+    for i in ids:
+        meta = read_npz(SHIPPED / f"bwb_mc{i}.npz").meta
+        spec["mass_cases"].append({
+            "id": int(i), "fuel_fraction": meta["fuel_fraction"], "name": f"mass case {i}",
+            "plant": {"file": str(SHIPPED / f"bwb_mc{i}.npz")},
+            "sas": {k: meta["sas_gains"][k] for k in ("k_alpha", "k_q")}, "static_loads": meta["static_loads"]})
+    path = tmp_path / "files.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_builtin_bwb_fem_equals_the_shipped_files(tmp_path):
+    from dzvload import runner
+
+    res_f, out_f = run_subset(_as_files_study(tmp_path), controllers=("none", "DZV 2 modes"))
+    res_b, out_b = run_subset(STUDY, controllers=("none", "DZV 2 modes"))
+    assert res_b.mass_cases[0].static_loads == res_f.mass_cases[0].static_loads
+    assert res_b.mass_cases[0].fuel_fraction == 0.25
+    for key, sig in out_f.signals.items():
+        for name in ("Mx", "eta_z_law", "elevator"):
+            assert np.array_equal(sig[name], out_b.signals[key][name]), (key, name)
+    # every shipped file is recorded in the manifest inputs, with its hash
+    inputs = runner.load_and_resolve(STUDY)[0].inputs
+    assert sum("bwb_fem mass case" in r["role"] for r in inputs) == 7
+    assert all(len(r["sha256"]) == 64 for r in inputs)
+
+
+@pytest.mark.parametrize("edit, where", [
+    ({"aircraft": {"builtin": "bwb_fem", "config": "x.yaml"}}, "aircraft.config"),
+    ({"mass_cases": [{"id": 8}]}, "mass_cases[0].id"),
+    ({"mass_cases": [{"id": 4, "plant": {"case": 9}}]}, "mass_cases[0].plant.case"),
+    ({"loop": "cas"}, "loop"),
+])
+def test_builtin_bwb_fem_bad_input_names_the_field(tmp_path, capsys, edit, where):
+    from dzvload.cli import main
+
+    spec = yaml.safe_load(STUDY.read_text())
+    spec.update(edit)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    with pytest.raises(SystemExit) as info:
+        main(["validate", str(path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert info.value.code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"error: {where}:"), err[0]

@@ -1,29 +1,32 @@
-# The paper's case study (sections 4-5, Tables A.2/A.3) on the physics-based aircraft of the
+# The paper's case study (sections 4-5, Tables A.2/A.3) on the built-in aircraft of the
 # aeroelastic chain (dzvload.aero, paper section 3: beam FE modes, Theodorsen strip GAFs,
-# minimum-state RFA, coupled state space, reduction), instead of the hand-made surrogate.
+# minimum-state RFA, coupled state space, reduction).
 #
 #   dzvload run studies/bwb_fem_pushpull.yaml      -> results/bwb_fem_pushpull/
 #
-# Plants: dzvload/data/aircraft/bwb_fem/bwb_mc1..7.npz, 32 states each (u, w, theta, q,
-# 8 aerodynamic lag states, the 10 lowest elastic modes; the other 84 modes residualised,
-# exact at DC; within 1.0-1.3 % of the 200-state models up to 30 rad/s), written by
+# aircraft: {builtin: bwb_fem} reads the shipped plants dzvload/data/aircraft/bwb_fem/bwb_mc1..7.npz,
+# 32 states each (u, w, theta, q, 8 aerodynamic lag states, the 10 lowest elastic modes; the other
+# 84 modes residualised, exact at DC; within 1.0-1.4 % of the 200-state models up to 30 rad/s),
+# written by
 #
 #   dzvload model build --reduce 32 --method modal --sas --out dzvload/data/aircraft/bwb_fem/bwb.npz
 #
-# (modal rather than the default balanced SPA, which is more accurate at 30 states, 0.3-1.6 %,
-# but keeps poles up to 1630 1/s that would need a 0.3 ms time step)
-# from dzvload/data/aircraft/bwb_fem.yaml (tests/test_study_bwb_fem.py rebuilds mass case 4
-# and compares). The SAS gains and static 1 g loads below are copied from the files' meta:
-# gains from dzvload.models.laws.design_sas_gains_full (the plants are open-loop unstable in
-# pitch, a real pole at +1.08..+1.50 1/s; the residualised short-period design does not
-# stabilise them): the smallest (k_alpha, k_q) for which every loop with gain x0.5, x1, x2
-# (6 dB gain margin each way) and an ideal or 0.05 s actuator is stable and its flight-band
-# poles, the first wing mode included, decay at >= 0.25 1/s. The lower gain margin (-6.02 dB)
-# binds at mass cases 1-3, where alpha feedback alone meets the decay; with fuel the first wing
-# mode comes down towards the short period (7 rad/s closed loop) and pitch damping k_q enters.
-# Loads from the flexible 1 g trim (force summation, section 3.1).
+# from dzvload/data/aircraft/bwb_fem.yaml (modal rather than the default balanced SPA, which is
+# more accurate at 32 states (0.3-0.5 %) but keeps poles up to 800-950 1/s that would need a
+# 0.5 ms time step;
+# tests/test_study_bwb_fem.py rebuilds mass case 4 and compares). The SAS gains and the static
+# 1 g loads of each mass case come from the file's meta (a mass case given here with sas: or
+# static_loads: overrides them). Gains: dzvload.models.laws.design_sas_gains_full (the plants are
+# open-loop unstable in pitch, a real pole at +1.08..+1.50 1/s; the residualised short-period
+# design does not stabilise them): the smallest (k_alpha, k_q) for which every loop with gain
+# x0.5, x1, x2 (6 dB gain margin each way) and an ideal or 0.05 s actuator is stable and its
+# flight-band poles, the first wing mode included, decay at >= 0.25 1/s. The lower gain margin
+# (-6.02 dB) binds at the light mass cases, where alpha feedback alone meets the decay; with fuel
+# the first wing mode comes down towards the short period (7 rad/s closed loop) and pitch
+# damping k_q enters (0.97 s at MC6, 1.96 s at MC7). Loads: the flexible 1 g trim (force
+# summation, section 3.1).
 # Same controllers, actuator, manoeuvre and metrics as nacre_bwb_pushpull.yaml; time step 1 ms
-# (the surrogate study's 5 ms is too long for this loop's fastest pole, 145-295 1/s).
+# (the surrogate study's 5 ms is too long for this loop's fastest pole, 141-278 1/s).
 # Units: SI, except fields ending in _deg / _deg_s. omega is always rad/s.
 
 name: bwb_fem_pushpull
@@ -34,48 +37,7 @@ description: >-
   seven mass cases.
 
 aircraft:
-  signals:                            # the files use the standard names
-    elevator: elevator
-    outputs: {alpha: alpha, q: q, theta: theta, nz_cg: nz_cg, nz_tip_left: nz_tip_left,
-              nz_tip_right: nz_tip_right, eta_z_law: eta_z_law, Fx: Fx, Fy: Fy, Fz: Fz,
-              Mx: Mx, My: My, Mz: Mz}
-
-mass_cases:                           # Table 1 fuel fractions; ids as in the surrogate study
-  - id: 1
-    fuel_fraction: 0.0
-    plant: {file: ../aircraft/bwb_fem/bwb_mc1.npz}
-    sas: {k_alpha: 13.5312, k_q: 0.0702}
-    static_loads: {Fx: 436.0675892986335, Fy: -31331.000823752052, Fz: 153349.44869558568, Mx: 886235.9047032789, My: 153665.0748823178, Mz: -88754.77745161077}
-  - id: 2
-    fuel_fraction: 0.0625
-    plant: {file: ../aircraft/bwb_fem/bwb_mc2.npz}
-    sas: {k_alpha: 13.3128, k_q: 0.0}
-    static_loads: {Fx: 447.791202190949, Fy: -32010.53299640424, Fz: 152766.9201829355, Mx: 884513.5668678578, My: 169716.5055338962, Mz: -91518.11384668606}
-  - id: 3
-    fuel_fraction: 0.125
-    plant: {file: ../aircraft/bwb_fem/bwb_mc3.npz}
-    sas: {k_alpha: 13.116, k_q: 0.0003}
-    static_loads: {Fx: 459.5148150832655, Fy: -32690.033612613246, Fz: 152184.03102522038, Mx: 882786.4151118034, My: 185770.16092420215, Mz: -94281.25557712279}
-  - id: 4
-    fuel_fraction: 0.25
-    plant: {file: ../aircraft/bwb_fem/bwb_mc4.npz}
-    sas: {k_alpha: 12.768, k_q: 0.0}
-    static_loads: {Fx: 482.9620408678812, Fy: -34049.04384258173, Fz: 151018.35553893854, Mx: 879333.4992223987, My: 217876.82816412268, Mz: -99807.59534780646}
-  - id: 5
-    fuel_fraction: 0.5
-    plant: {file: ../aircraft/bwb_fem/bwb_mc5.npz}
-    sas: {k_alpha: 12.2208, k_q: 0.4089}
-    static_loads: {Fx: 529.8564924371494, Fy: -36767.09909394392, Fz: 148687.40218266315, Mx: 872432.9172203452, My: 282087.7451119363, Mz: -110860.48642322647}
-  - id: 6
-    fuel_fraction: 0.75
-    plant: {file: ../aircraft/bwb_fem/bwb_mc6.npz}
-    sas: {k_alpha: 11.8056, k_q: 0.9687}
-    static_loads: {Fx: 576.7509440063977, Fy: -39485.14387000725, Fz: 146356.3291086863, Mx: 865530.746754704, My: 346299.394734177, Mz: -121913.31338963409}
-  - id: 7
-    fuel_fraction: 1.0
-    plant: {file: ../aircraft/bwb_fem/bwb_mc7.npz}
-    sas: {k_alpha: 11.476485328338761, k_q: 1.9576923137116586}
-    static_loads: {Fx: 623.6453955756459, Fy: -42203.1879225296, Fz: 144025.24776566995, Mx: 858628.4813442155, My: 410511.0859227989, Mz: -132966.1367189833}
+  builtin: bwb_fem                    # mass cases 1-7 (Table 1), gains and 1 g loads from the plants' meta
 
 loop: sas                             # Fig. 6b position 1: alpha/q feedback, pilot signal = elevator command
 
