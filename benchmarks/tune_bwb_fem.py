@@ -10,6 +10,10 @@ section 5). Tunes physical inputs, never outputs:
 * the out-of-plane bending stiffness of the outer wing (a factor on both stations): it sets the
   second wing mode.
 
+The centre-body box's EI_out is not tuned here; it sets the third peak (about 23 rad/s, a mode with
+centre-body bending), which at x2.57 of the initial estimate was larger than the first peak (unlike
+Fig. 7); the file has x1.54, where the two dominant closed-loop peaks are the targets.
+
 Each iteration rebuilds mass case 4 (full model, 32-state modal ROM), designs its SAS
 (dzvload.models.laws.design_sas_gains_full) and finds the closed loop's peaks, each tracked in its own
 window ([3, 9] and [9, 18] rad/s, the highest local maximum inside). Newton on (mass, log stiffness),

@@ -78,12 +78,10 @@ def test_eta_z_peaks_move_down_with_fuel():
     assert first[1] > 5.94 * 1.05 and first[7] < 5.94 / 1.05
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Fig. 7 shows only two peaks below 30 rad/s; on bwb_fem the third wing-bending mode (23.2 rad/s, "
-    "zeta 0.05) gives an eta_z-law peak (|G| 874 with the SAS) larger than the first wing mode's (784), so "
-    "the two dominant peaks are 12.58 and 23.18 rad/s (the acceleration law weights it by omega^2; the "
-    "outer wing's stiffness/mass distribution would have to move it)"))
 def test_two_dominant_eta_z_peaks_of_mass_case_4(bwb):
+    """Fig. 7 shows two peaks below 30 rad/s: the third one of bwb_fem (23.1 rad/s, a mode with
+    centre-body bending, zeta 0.05) must stay below the first (the centre-body box's stiffness
+    sets it; at 1.67 x the shipped EI it was the larger, |G| 874 against 784)."""
     _, m = bwb
     pk = response_peaks(_sas_loop_mc4(m), "eta_z_law", (1.0, 30.0))
     w = sorted(p[0] for p in sorted(pk, key=lambda p: -p[1])[:2])

@@ -124,9 +124,8 @@ def test_chain_rom_stable_accurate_and_exact_at_dc(mc4, one_blas_thread):
         assert int(np.sum(evr.real > 0)) == n_unst, n           # no spurious unstable pole
         assert abs(evr.real.max() - re_max) < 0.01 * re_max, n  # the pitch pole itself
         err = np.max(np.abs(red.freqresp(W_BAND)[:, :, 0] - gf) / peak)   # = max of response_error
-        # measured on the shipped bwb_fem.yaml: 3.0 % at 24, 2.2-2.5 % at 25-28, <= 0.3 % from 29 on
-        # (from 29 states the ROM keeps the 29.8 rad/s mode at the band's edge)
-        assert err < (0.035 if n < 29 else 0.01), (n, err)
+        # measured on the shipped bwb_fem.yaml: 2.9 % at 24, 0.7-0.9 % at 25-28, <= 0.6 % from 29 on
+        assert err < (0.035 if n < 25 else 0.012), (n, err)
         assert np.allclose(red.freqresp([0.0])[0, :, 0], g0, rtol=1e-6, atol=1e-9 * np.abs(g0).max()), n
 
 

@@ -4,19 +4,20 @@
 # only in fields ending _deg.
 name: bwb_fem
 description: >
-  Blended wing body of the NACRE/ACFA class (80 m span, 1520 m^2): stiff centre body
-  with spine, swept outer wings, engines on the aft centre body. Most of the fuel is in the
-  centre body (50 t of 64 t per side), as in BWB designs whose thick centre section holds the
-  tanks; 14 t is in the outer-wing box. The outer wing carries 25.90 kg/m^2 of non-structural
-  mass (leading- and trailing-edge devices, secondary structure, systems: mass 1314.47 / 253.62
-  kg/m, i_torsion 2.7098e4 / 384 kg m at root / tip, on 900 / 150 kg/m of box structure). The
-  non-structural mass and the out-of-plane bending stiffness of the outer wing (x0.7427 of the
-  initial estimate) are tuned so that mass case 4's eta_z-law response with the SAS in the loop
-  (the paper's "original aircraft") peaks at 5.94 and 12.58 rad/s: the first peak follows the
-  wing's mass, the second its stiffness; the centre-body box keeps x2.566 (see
-  benchmarks/tune_bwb_fem.py). With the earlier split (28 t in each wing) the first wing mode
-  fell to 4.35 rad/s at full fuel and coupled with the SAS short period (a closed-loop damping
-  ratio of 0.005 at 3 dB less gain); now it spans 6.5 (MC1) to 5.0 rad/s (MC7).
+  Blended wing body of the NACRE/ACFA class (80 m span, 1520 m^2): centre body with spine,
+  swept outer wings, engines on the aft centre body. Most of the fuel is in the centre body
+  (50 t of 64 t per side), as in BWB designs whose thick centre section holds the tanks; 14 t
+  is in the outer-wing box. The outer wing carries 23.71 kg/m^2 of non-structural mass
+  (leading- and trailing-edge devices, secondary structure, systems: mass 1279.28 / 244.82 kg/m,
+  i_torsion 2.637e4 / 371 kg m at root / tip, on 900 / 150 kg/m of box structure). Tuned
+  inputs (benchmarks/tune_bwb_fem.py): the non-structural mass and the outer wing's out-of-plane
+  bending stiffness (within 0.3 % of the initial estimate) place mass case 4's eta_z-law peaks,
+  with the SAS in the loop (the paper's "original aircraft"), at 5.94 and 12.58 rad/s; the first
+  peak follows the wing's mass, the second its stiffness. The centre-body box's EI_out (x1.54 of
+  the initial estimate) sets the third peak (23.1 rad/s, a mode with centre-body bending): at
+  x2.57 it was larger than the first peak, unlike Fig. 7. With the earlier fuel split (28 t in
+  each wing) the first wing mode fell to 4.35 rad/s at full fuel and coupled with the SAS short
+  period; now it spans 6.5 (MC1) to 5.0 rad/s (MC7).
 flight:
   mach: 0.85
   dynamic_pressure: 11069.0     # Pa (paper, Fig. 4)
@@ -37,14 +38,14 @@ components:
     elements: [6]
     lifting: {axis_chord_fraction: 0.40, cl_alpha: auto}
     stations:
-      - {axis: [18.0, 0.0, 0.0], chord: 45.0, incidence_deg: 1.5, ea: 2.0e11, gj: 2.0e+11, ei_out: 1.2793e+10, ei_in: 1.0e+12, mass: 1500.0, cg_aft: 0.0, i_torsion: 2.0e5}
-      - {axis: [20.0, 16.0, 0.6], chord: 20.0, incidence_deg: 2.5, ea: 1.0e11, gj: 6.0e+10, ei_out: 2.5586e+9, ei_in: 5.0e+11, mass: 900.0, cg_aft: 0.5, i_torsion: 3.0e4}
+      - {axis: [18.0, 0.0, 0.0], chord: 45.0, incidence_deg: 1.5, ea: 2.0e11, gj: 2.0e+11, ei_out: 7.6758e+9, ei_in: 1.0e+12, mass: 1500.0, cg_aft: 0.0, i_torsion: 2.0e5}
+      - {axis: [20.0, 16.0, 0.6], chord: 20.0, incidence_deg: 2.5, ea: 1.0e11, gj: 6.0e+10, ei_out: 1.5352e+9, ei_in: 5.0e+11, mass: 900.0, cg_aft: 0.5, i_torsion: 3.0e4}
   - name: wing                  # outer wing, LE sweep 35 deg, dihedral 5 deg
     elements: [18]
     lifting: {axis_chord_fraction: 0.375, cl_alpha: auto}
     stations:
-      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 2.6170e+8, ei_in: 3.0e+11, mass: 1314.47, cg_aft: 0.6, i_torsion: 2.7098e+4}
-      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 5.2338e+6, ei_in: 6.0e+9, mass: 253.62, cg_aft: 0.3, i_torsion: 384.05}
+      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 3.5326e+8, ei_in: 3.0e+11, mass: 1279.28, cg_aft: 0.6, i_torsion: 2.6373e+4}
+      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 7.0650e+6, ei_in: 6.0e+9, mass: 244.82, cg_aft: 0.3, i_torsion: 370.72}
 point_masses:
   - {name: cockpit,  at: [4.0, 0.0, 0.5],  mass: 4000.0, component: spine}
   - {name: systems,  at: [8.0, 0.0, 0.0], mass: 12000.0, component: spine}
@@ -75,4 +76,4 @@ mass_cases:
   - {number: 5, fuel_fraction: 0.5}
   - {number: 6, fuel_fraction: 0.75}
   - {number: 7, fuel_fraction: 1.0}
-reduce_states: 26
+reduce_states: 30              # balanced SPA: 0.3-0.8 % error up to 30 rad/s (benchmarks/aero_results.json)
