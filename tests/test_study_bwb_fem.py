@@ -57,6 +57,17 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt():
         assert shipped.meta["static_loads"][k] == pytest.approx(float(v), rel=1e-4, abs=1e-2)
     # the ROM matches the full model within the stated error up to 30 rad/s
     assert max(m.rom_error.values()) < 0.02
+    # the file names its elastic states, so sweeps (plant.modes[k]) find the aeroelastic modes:
+    # mode 0 of the shipped plant is the full 200-state model's first wing mode
+    from dzvload.sweep.execute import elastic_mask
+    from dzvload.sweep.paths import elastic_modes
+
+    mask = elastic_mask(shipped, None)
+    assert mask.sum() == 20 and [shipped.states[i] for i in np.flatnonzero(mask)] == shipped.meta["elastic_states"]
+    first = elastic_modes(shipped.A, mask)[0]
+    ev = np.linalg.eigvals(m.full.A)
+    ref = ev[np.argmin(np.abs(ev - first.omega * (-first.zeta + 1j * np.sqrt(1 - first.zeta ** 2))))]
+    assert first.omega == pytest.approx(abs(ref), rel=2e-3) and 4.5 < first.omega < 6.5 and 0.1 < first.zeta < 0.2
 
 
 @pytest.fixture(scope="module")

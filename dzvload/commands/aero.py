@@ -76,7 +76,8 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
             "fuel_fraction": m.case.fuel_fraction, "reduced": reduced,
             "reduction": None if not reduced else m.reduced.method,
             "speed_m_s": ac.flight.speed, "dynamic_pressure_pa": ac.flight.q, "mach": ac.flight.mach,
-            "static_loads": {k: float(v) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)}}
+            "static_loads": {k: float(v) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)},
+            "elastic_states": [s for s in ss.states if s.startswith("xi")]}   # for dzvload sweep's plant.modes
     plant = to_plant(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
     if sas:
         from dzvload.models.laws import design_sas_gains_full
