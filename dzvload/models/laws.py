@@ -20,6 +20,13 @@ short-period approximation of the plant: the elastic and aerodynamic-lag states 
 residualised (static elastic correction, the "singular perturbation" reduction also
 used in the paper's model reduction, Section 3.4), then u and theta are dropped.
 The full-order loop with the actuator is then checked by its eigenvalues.
+
+The aeroelastic chain's plants (``dzvload.aero``, the built-in ``bwb_fem``) need more: their
+first wing mode and slowest aerodynamic lag sit in the short-period band, so their gains
+come from :func:`design_sas_gains_full`, a requirement on the full-order loop (stability
+with 6 dB gain margins each way, a minimum decay rate of the flight band including the
+first wing mode, the smallest gains that meet it); :func:`sas_gain_margins` measures the
+margins and :func:`sas_closed_loop` is the loop with the ideal actuator.
 """
 
 from __future__ import annotations
