@@ -155,3 +155,20 @@ def test_builtin_bwb_fem_bad_input_names_the_field(tmp_path, capsys, edit, where
     err = capsys.readouterr().err.strip().splitlines()
     assert info.value.code == 2 and len(err) == 1, err
     assert err[0].startswith(f"error: {where}:"), err[0]
+
+
+def test_figure_responses_are_the_sas_loop(run4):
+    """The Fig. 7/9 figures show the aircraft in its loop: pilot -> eta_z law of the runner's loop
+    (dzvload.sim, limits removed) equals laws.sas_closed_loop on the shipped plant (a second
+    construction of the same SAS loop), and the marked first elastic mode is the loop's 5.79 rad/s."""
+    from dzvload.models.laws import sas_closed_loop
+    from dzvload.report import plots
+
+    res, _ = run4
+    w = np.array([1.0, 5.94, 12.58, 23.0])
+    g = plots._plant_responses(res, w)["4"]
+    plant = read_npz(SHIPPED / "bwb_mc4.npz")
+    ref = sas_closed_loop(plant, plant.meta["sas_gains"]).freqresp("pilot", "eta_z_law", w)
+    np.testing.assert_allclose(g, ref, rtol=1e-9)
+    first = plots._loop_modes(res.mass_cases[0])[0]
+    assert 0.948 * 5.94 < first < 5.94

@@ -352,7 +352,7 @@ def design_sas_gains_full(plant: Plant, taus: tuple[float, ...] = (0.0, 0.05),
     chain's plants (``dzvload.aero``): their slowest aerodynamic lag (about 1.3 rad/s)
     and the first wing mode (5-6.5 rad/s) sit in the short-period band, so the
     quasi-static model misplaces the poles and its gains leave the pitch divergence
-    (a real pole at +1.1..+1.5 1/s) unstable. Here the requirement is stated on the
+    (a real pole at +1.0..+1.5 1/s) unstable. Here the requirement is stated on the
     full-order SAS loop (:func:`sas_matrix`) for every actuator time constant of ``taus``
     [s] and every loop-gain factor of ``gain_scales`` (0.5 / 2: the 6 dB gain margin each
     way of MIL-F-9490D; :func:`sas_gain_margins` measures the margins): every pole stable, and every pole of the band ``|s| <= band`` [rad/s] except the

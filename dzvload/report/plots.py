@@ -493,7 +493,7 @@ def plot_plant_freqresp(w: np.ndarray, responses: Mapping[str, np.ndarray], mode
                 axz.plot(w[k], db[k], marker="v", color=c, ms=4, ls="none")
     ax.set_xlabel("frequency ω [rad/s]")
     ax.set_ylabel("|G(jω)| [dB re 1 (m/s²)/rad]")
-    ax.set_title("(a) elevator → $\\eta_z$ law", loc="left")
+    ax.set_title("(a) pilot command → $\\eta_z$ law", loc="left")
     first_two = [ms[:2] for ms in (sorted(modes.get(mc, [])) for mc in names) if ms]
     if first_two:
         lo = 0.7 * min(m[0] for m in first_two)
@@ -508,7 +508,7 @@ def plot_plant_freqresp(w: np.ndarray, responses: Mapping[str, np.ndarray], mode
     axz.set_title("(b) zoom on the first two elastic modes (▼)", loc="left")
     handles, labels = ax.get_legend_handles_labels()
     _legend_below(fig, handles, labels, ncol=min(len(names), 4))
-    fig.suptitle("Open-loop aircraft (no SAS, no actuator), every mass case")
+    fig.suptitle("Aircraft in its loop (SAS/CAS and actuator, limits removed), every mass case")
     return fig
 
 
@@ -563,8 +563,8 @@ def plot_freqresp_with_controllers(w: np.ndarray, plants: Mapping[str, np.ndarra
     for r in range(nrow):
         axes[r * ncol].set_ylabel("|G·FF| [dB]")
     _legend_below(fig, [handles[c] for c in elements], [styles[c].label for c in elements], ncol=2)
-    fig.suptitle("Elevator → $\\eta_z$ law with each feed-forward element, |G(jω)·FF(jω)|\n"
-                 "(open-loop aircraft, no SAS, no actuator; dotted: elastic mode frequencies in rad/s)")
+    fig.suptitle("Pilot command → $\\eta_z$ law with each feed-forward element, |G(jω)·FF(jω)|\n"
+                 "(aircraft in its loop, limits removed; dotted: elastic mode frequencies in rad/s)")
     return fig
 
 
@@ -838,7 +838,7 @@ def plot_sensitivity(ratio: np.ndarray, curves: Mapping[str, np.ndarray], styles
     ax_m.set_ylim(len(names) - 0.4, -0.6)
     ax_m.grid(axis="y", visible=False)
     sec = ax_m.secondary_xaxis("top", functions=(lambda r: r * omega0, lambda w: w / omega0))
-    sec.set_xlabel("ω [rad/s]: elastic modes of each mass case (open-loop aircraft)")
+    sec.set_xlabel("ω [rad/s]: elastic modes of each mass case (aircraft in its loop)")
     order = [c for c in curves if c in handles]
     _legend_below(fig, [handles[c] for c in order], [styles[c].label for c in order], ncol=1)
     fig.suptitle("Shaper sensitivity: residual vibration of a mode at ω, design damping\n"
@@ -1255,7 +1255,7 @@ def _build_design_graph(ctx: _Context):
              "against the damping ratio ζ of the cancelled mode, α = 0 (DZV) … 1 (ZV) (cf. paper Fig. 1).")]
 
 
-#: Elastic modes: lightly damped oscillatory poles of the open-loop plant (zeta below this) ...
+#: Elastic modes: lightly damped oscillatory poles of a plant or loop (zeta below this) ...
 ELASTIC_ZETA = 0.3
 #: ... above this frequency [rad/s] (phugoid and short period of a transport aircraft lie below).
 ELASTIC_MIN_OMEGA = 2.0
@@ -1315,12 +1315,28 @@ def _design_frequencies(ctrl) -> list[float]:
     return [w] if w else []
 
 
+def _loop_modes(mc) -> list[float]:
+    """Elastic modes [rad/s] of a mass case's loop (SAS/CAS, actuator limits removed): the
+    modes the feed-forward element ahead of the loop meets (the paper's "original aircraft")."""
+    a = mc.loop.linear_matrices()[0]
+    return elastic_modes(type("LoopA", (), {"A": a})())
+
+
 def _modes_by_case(ctx: _Context, res) -> dict[str, list[float]]:
-    return {mc.id: elastic_modes(mc.plant) for mc in res.mass_cases}
+    return {mc.id: _loop_modes(mc) for mc in res.mass_cases}
 
 
 def _plant_responses(res, w: np.ndarray) -> dict[str, np.ndarray]:
-    return {mc.id: mc.plant.freqresp("elevator", "eta_z_law", w) for mc in res.mass_cases}
+    """Pilot signal -> eta_z law of every mass case's loop (the study's SAS/CAS with the actuator,
+    its limits removed: :meth:`dzvload.sim.ClosedLoop.linear_matrices`), exact on *w*."""
+    out = {}
+    w = np.asarray(w, dtype=float)
+    for mc in res.mass_cases:
+        a, b, c, d = mc.loop.linear_matrices()
+        j = list(mc.plant.outputs).index("eta_z_law")
+        x = np.linalg.solve(1j * w[:, None, None] * np.eye(a.shape[0]) - a, np.broadcast_to(b[:, :1], (w.size,) + b[:, :1].shape))
+        out[mc.id] = (x[:, :, 0] @ c[j]) + d[j, 0]
+    return out
 
 
 def _element_responses(res, w: np.ndarray) -> dict[str, np.ndarray]:
@@ -1335,8 +1351,9 @@ def _build_plant_freqresp(ctx: _Context):
     modes = _modes_by_case(ctx, res)
     w = _frequency_grid(m for ms in modes.values() for m in ms)
     fig = plot_plant_freqresp(w, ctx.plant_responses(w), modes)
-    return [("plant_freqresp", fig, "Frequency response from the elevator to the η_z law (Eq. 17) of the open-loop "
-             "aircraft, every mass case; triangles mark the elastic modes (cf. paper Fig. 7).")]
+    return [("plant_freqresp", fig, "Frequency response from the pilot's elevator command to the η_z law (Eq. 17) of "
+             "the aircraft in its loop (SAS/CAS and actuator, limits removed: the paper's original aircraft), every "
+             "mass case; triangles mark the elastic modes of the loop (cf. paper Fig. 7).")]
 
 
 def _build_freqresp(ctx: _Context):
@@ -1345,8 +1362,9 @@ def _build_freqresp(ctx: _Context):
     w = _frequency_grid(m for ms in modes.values() for m in ms)
     ff = _element_responses(res, w)
     fig = plot_freqresp_with_controllers(w, ctx.plant_responses(w), ff, modes, ctx.styles)
-    return [("freqresp", fig, "|G(jω)·FF(jω)| from the elevator to the η_z law with each feed-forward element "
-             "(open-loop aircraft), every mass case; dotted lines: elastic modes (cf. paper Fig. 9).")]
+    return [("freqresp", fig, "|G(jω)·FF(jω)| from the pilot's elevator command to the η_z law with each feed-forward "
+             "element ahead of the loop (SAS/CAS and actuator, limits removed), every mass case; dotted lines: elastic "
+             "modes of the loop (cf. paper Fig. 9).")]
 
 
 def _build_controllers(ctx: _Context):
@@ -1384,7 +1402,7 @@ def _build_sensitivity(ctx: _Context):
     designs = {c.label: _design_frequency(c) for c in shapers}
     main = [c.label for c in shapers if ctx.styles[c.label].color == _KIND_COLOURS["dzv"] and designs[c.label]]
     omega0 = designs[main[0]] if main else min(w for w in designs.values() if w)
-    modes = {mc.id: [w / omega0 for w in elastic_modes(mc.plant)] for mc in res.mass_cases}
+    modes = {mc.id: [w / omega0 for w in _loop_modes(mc)] for mc in res.mass_cases}
     second = [ms[1] for ms in modes.values() if len(ms) > 1]
     hi = min(max(1.6, 1.15 * max(second)) if second else 1.6, 4.0)
     ratio = np.linspace(0.4, hi, 1201)
