@@ -80,11 +80,9 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
             "elastic_states": [s for s in ss.states if s.startswith("xi")]}   # for dzvload sweep's plant.modes
     plant = to_plant(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
     if sas:
-        from dzvload.models.laws import design_sas_gains_full
-
         import numpy as np
 
-        from dzvload.models.laws import sas_gain_margins
+        from dzvload.models.laws import design_sas_gains_full, sas_gain_margins
 
         g = design_sas_gains_full(plant)
         gm = {f"tau_{tau:g}_s": [None if not np.isfinite(v) else round(float(v), 4) for v in sas_gain_margins(plant, g, tau)]

@@ -355,9 +355,10 @@ def design_sas_gains_full(plant: Plant, taus: tuple[float, ...] = (0.0, 0.05),
     (a real pole at +1.0..+1.5 1/s) unstable. Here the requirement is stated on the
     full-order SAS loop (:func:`sas_matrix`) for every actuator time constant of ``taus``
     [s] and every loop-gain factor of ``gain_scales`` (0.5 / 2: the 6 dB gain margin each
-    way of MIL-F-9490D; :func:`sas_gain_margins` measures the margins): every pole stable, and every pole of the band ``|s| <= band`` [rad/s] except the
-    ``n_slow`` slowest (the phugoid, which alpha and q feedback cannot move) decaying at
-    least as fast as ``decay_min`` [1/s] (:func:`flight_band_decay`). This includes the
+    way of MIL-F-9490D; :func:`sas_gain_margins` measures the margins): every pole stable,
+    and every pole of the band ``|s| <= band`` [rad/s] except the ``n_slow`` slowest (the
+    phugoid, which alpha and q feedback cannot move) decaying at least as fast as
+    ``decay_min`` [1/s] (:func:`flight_band_decay`). This includes the
     first wing mode, which alpha and q feedback couple with the short period. Of the gains
     in the box ``0 <= k_alpha <= k_max[0]``, ``0 <= k_q <= k_max[1]`` that meet it, the
     smallest (in ``(k_alpha/k_max[0])^2 + (k_q/k_max[1])^2``) is returned: more gain buys
