@@ -99,23 +99,21 @@ def report(results: dict) -> str:
     add("")
     add("### `dzvload run` as a whole process")
     add("")
-    add("| variant | wall [s] | CPU [s] | runs | stages of the last run [s] |")
-    add("|---|---|---|---|---|")
-    for k, v in pr.items():
-        st = ", ".join(f"{a} {b:.2f}" for a, b in v["stages_last_run_s"].items())
-        add(f"| {k} | {v['wall_s']:.2f} | {v['cpu_s']:.2f} | {v['runs']} | {st} |")
-    add("")
+    def process_table(runs: dict) -> None:
+        add("| variant | wall [s] | CPU [s] | runs | stages of the last run [s] |")
+        add("|---|---|---|---|---|")
+        for k, v in runs.items():
+            st = ", ".join(f"{a} {b:.2f}" for a, b in v["stages_last_run_s"].items())
+            add(f"| {k} | {v['wall_s']:.2f} | {v['cpu_s']:.2f} | {v['runs']} | {st} |")
+        add("")
+
+    process_table(pr)
     if "process_bwb_fem" in P:
         add("### `dzvload run studies/bwb_fem_pushpull.yaml` (the README's main command) as a whole process")
         add("")
         add("Built-in chain aircraft: 32-state plants, 20 s at dt 1 ms (20001 samples), same 49 cases.")
         add("")
-        add("| variant | wall [s] | CPU [s] | runs | stages of the last run [s] |")
-        add("|---|---|---|---|---|")
-        for k, v in P["process_bwb_fem"].items():
-            st = ", ".join(f"{a} {b:.2f}" for a, b in v["stages_last_run_s"].items())
-            add(f"| {k} | {v['wall_s']:.2f} | {v['cpu_s']:.2f} | {v['runs']} | {st} |")
-        add("")
+        process_table(P["process_bwb_fem"])
     add("### Engine alone (`dzvload.sim.simulate`, all 49 cases, in one process)")
     add("")
     add("| method | realisation | fresh loops (set-up included) wall / CPU [s] | set-up cached wall / CPU [s] |")

@@ -169,6 +169,22 @@ def _input_record(role: str, path: Path, shown: str) -> dict[str, str]:
 _SURROGATE_CACHE: dict[tuple[Optional[str], str], Any] = {}
 
 
+def _builtin_cases(study, known: Sequence[str], what: str) -> list[tuple[Optional[S.MassCaseSpec], str, str]]:
+    """``(spec or None, id of the built-in's mass case, yaml path)`` of every mass case the study
+    asks for: all of *known* without ``mass_cases``, else each spec's ``plant.case`` or ``id``."""
+    if study.mass_cases is None:
+        return [(None, r, "aircraft") for r in known]
+    wanted = []
+    for i, m in enumerate(study.mass_cases):
+        explicit = m.plant is not None and m.plant.case is not None
+        ref = m.plant.case if explicit else m.id
+        if str(ref) not in known:
+            w = f"mass_cases[{i}].plant.case" if explicit else f"mass_cases[{i}].id"
+            raise _err(InputError, w, repr(ref), f"a mass case of {what}: {', '.join(known)}")
+        wanted.append((m, str(ref), f"mass_cases[{i}]"))
+    return wanted
+
+
 def _surrogate(study, base_dir: Path, inputs: list) -> list[tuple[Optional[S.MassCaseSpec], Any, str]]:
     """``(spec or None, surrogate MassCase, yaml path)`` of every mass case the study asks for.
 
@@ -199,17 +215,7 @@ def _surrogate(study, base_dir: Path, inputs: list) -> list[tuple[Optional[S.Mas
     except DzvloadError as exc:
         raise _rewrap(exc, where_cfg) from None
     known = {str(m.id): m.id for m in cfg.mass_cases}
-    if study.mass_cases is None:
-        wanted = [(None, str(m.id), "aircraft") for m in cfg.mass_cases]
-    else:
-        wanted = []
-        for i, m in enumerate(study.mass_cases):
-            explicit = m.plant is not None and m.plant.case is not None
-            ref = m.plant.case if explicit else m.id
-            if str(ref) not in known:
-                w = f"mass_cases[{i}].plant.case" if explicit else f"mass_cases[{i}].id"
-                raise _err(InputError, w, repr(ref), f"a mass case of the surrogate: {', '.join(known)}")
-            wanted.append((m, str(ref), f"mass_cases[{i}]"))
+    wanted = _builtin_cases(study, list(known), "the surrogate")
     todo = [known[r] for _, r, _ in wanted if (key, r) not in _SURROGATE_CACHE]
     if todo:
         try:
@@ -235,20 +241,8 @@ def _chain(study, inputs: list) -> list[tuple[Optional[S.MassCaseSpec], dict, st
 
     from dzvload.models.io import read_npz
 
-    if study.mass_cases is None:
-        wanted = [(None, r, "aircraft") for r in CHAIN_CASES]
-    else:
-        wanted = []
-        for i, m in enumerate(study.mass_cases):
-            explicit = m.plant is not None and m.plant.case is not None
-            ref = str(m.plant.case if explicit else m.id)
-            if ref not in CHAIN_CASES:
-                w = f"mass_cases[{i}].plant.case" if explicit else f"mass_cases[{i}].id"
-                raise _err(InputError, w, repr(m.plant.case if explicit else m.id),
-                           f"a mass case of the built-in bwb_fem: {', '.join(CHAIN_CASES)}")
-            wanted.append((m, ref, f"mass_cases[{i}]"))
     out = []
-    for m, ref, where in wanted:
+    for m, ref, where in _builtin_cases(study, CHAIN_CASES, "the built-in bwb_fem"):
         path = Path(str(files("dzvload") / "data" / "aircraft" / "bwb_fem" / f"bwb_mc{ref}.npz"))
         inputs.append(_input_record(f"aircraft (bwb_fem mass case {ref})", path, f"dzvload/data/aircraft/bwb_fem/{path.name}"))
         if ref not in _CHAIN_CACHE:

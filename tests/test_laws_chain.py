@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from dzvload.models.io import read_npz
-from dzvload.models.laws import design_sas_gains, design_sas_gains_full, sas_gain_margins
+from dzvload.models.laws import design_sas_gains, design_sas_gains_full, sas_closed_loop, sas_gain_margins
 
 DATA = Path(__file__).resolve().parents[1] / "dzvload" / "data"
 FILES = [DATA / "aircraft" / "bwb_fem" / f"bwb_mc{i}.npz" for i in range(1, 8)]
@@ -126,8 +126,6 @@ def test_residualised_short_period_design_does_not_stabilise(i):
 def test_sas_closed_loop_matches_python_control(study_gains):
     """laws.sas_closed_loop (ideal actuator) against python-control's feedback of the same plant:
     same poles, same pilot -> eta_z_law and pilot -> Mx frequency responses."""
-    from dzvload.models.laws import sas_closed_loop
-
     plant = read_npz(FILES[3])
     g = study_gains["4"]
     loop = sas_closed_loop(plant, g)

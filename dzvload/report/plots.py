@@ -1318,8 +1318,9 @@ def _design_frequencies(ctrl) -> list[float]:
 def _loop_modes(mc) -> list[float]:
     """Elastic modes [rad/s] of a mass case's loop (SAS/CAS, actuator limits removed): the
     modes the feed-forward element ahead of the loop meets (the paper's "original aircraft")."""
-    a = mc.loop.linear_matrices()[0]
-    return elastic_modes(type("LoopA", (), {"A": a})())
+    from types import SimpleNamespace
+
+    return elastic_modes(SimpleNamespace(A=mc.loop.linear_matrices()[0]))
 
 
 def _modes_by_case(ctx: _Context, res) -> dict[str, list[float]]:
