@@ -91,7 +91,7 @@ def bench_grid(quick: bool) -> dict:
         # calibration: cost per case-step of this size (warm kernel, fresh loops)
         loops0, t, ref = _case(plants, 35, 2_000)
         simulate(_batch(loops0, 35), t, ref, record=RECORD, method="modal")
-        cal, _ = timed(lambda: simulate(_batch(loops0, 35), t, ref, record=RECORD, method="modal"), 3)
+        cal, _ = timed(lambda loops0=loops0, t=t, ref=ref: simulate(_batch(loops0, 35), t, ref, record=RECORD, method="modal"), 3)
         cost = cal["wall_s"] / (35 * 2_000)
         rows = {}
         for B in batches:
@@ -120,7 +120,7 @@ def bench_target(quick: bool) -> dict:
         rec8 = ["Fz", "My", "Mx", "Fx", "eta_z_law", "elevator", "elevator_rate", "elevator_cmd"]
         full_record = list(plants[0].outputs) + ["elevator", "elevator_rate", "elevator_cmd"]
         for label, rec in (("8_signals", rec8), ("all_signals", full_record)):
-            def run(rec=rec):
+            def run(rec=rec, loops0=loops0, order=order, t=t, ref=ref):
                 fresh = [ClosedLoop(lp.plant, lp.controller, lp.actuator) for lp in loops0]
                 return simulate([fresh[i] for i in order], t, ref, record=rec)
             run()
@@ -129,7 +129,7 @@ def bench_target(quick: bool) -> dict:
                                               switches=int((np.diff(res.modes, axis=1) != 0).sum()),
                                               modes_seen=sorted(int(m) for m in np.unique(res.modes)))
         if not quick and tau == 0.05:
-            def dense(rec=rec8):
+            def dense(rec=rec8, loops0=loops0, order=order, t=t, ref=ref):
                 fresh = [ClosedLoop(lp.plant, lp.controller, lp.actuator) for lp in loops0]
                 return simulate([fresh[i] for i in order], t, ref, record=rec, method="dense")
             tm, dres = timed(dense, 1)

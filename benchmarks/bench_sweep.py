@@ -68,7 +68,7 @@ def _noop_table(n_rows: int, paths: list[str]):
 
 def _roundtrips_dask(client, n_rows: int, paths: list[str], n: int = 30) -> float:
     t = []
-    for i in range(n):
+    for _i in range(n):
         t0 = time.perf_counter()
         client.submit(_noop_table, n_rows, paths, pure=False).result()
         t.append(time.perf_counter() - t0)
@@ -82,7 +82,7 @@ def _roundtrips_pool(n_rows: int, paths: list[str], n: int = 30) -> float:
     with ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn")) as pool:
         pool.submit(_noop_table, 1, paths).result()  # start the workers
         t = []
-        for i in range(n):
+        for _i in range(n):
             t0 = time.perf_counter()
             pool.submit(_noop_table, n_rows, paths).result()
             t.append(time.perf_counter() - t0)

@@ -183,7 +183,7 @@ def report(results: dict) -> str:
     add("| n | B | N | wall [s] | CPU [s] | ns/case-step (wall / CPU) | peak [MB] | bytes/case-step | runs |")
     add("|---|---|---|---|---|---|---|---|---|")
     growth = {}
-    for key, blk in S["grid"].items():
+    for _key, blk in S["grid"].items():
         n = blk["plant_states"]
         for label, v in blk["runs"].items():
             name = f"{n} | {v['B']} | {v['N']}" + (" (dense)" if label.startswith("dense") else "")

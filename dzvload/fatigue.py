@@ -56,28 +56,45 @@ def _check_parameters(m: float, n_eq: float) -> None:
 
 
 def turning_points(x: np.ndarray) -> np.ndarray:
-    """The reversal points of a history, vectorised (ASTM E1049-85 step 1, as the ``rainflow`` package does it).
+    """The peaks and valleys of a history that rainflow counting reads (ASTM E1049-85, 5.4.4).
 
-    The first sample, every sample where the slope changes sign (a run of equal values
-    counts once, by its value) and, for histories of three samples or more, the last
-    sample (one sample gives none, two give the first only). Rainflow counting only ever looks at these points, so counting them gives
-    the same cycles as counting the whole history; this pass is the part of the count
-    that grows with the number of samples and costs ~1 ms per 2000-sample history in
-    pure Python (tests check the result against ``rainflow.reversals``).
+    The standard counts a history as its sequence of peaks and valleys, and its worked
+    example (Fig. 6, points A to I) starts and ends the sequence with the history's first
+    and last points: a history's end points bound a range that step 6 of the counting
+    rules counts as a half cycle. So the points are: the first sample, every sample where
+    the slope changes sign (a run of equal values counts once, by its value) and the last
+    sample. A constant history is one point (no range, no cycle); two different samples
+    are two points (one range). Rainflow counting only ever looks at these points, so
+    counting them gives the same cycles as counting the whole history; this vectorised
+    pass is the part of the count that grows with the number of samples.
+
+    Parameters
+    ----------
+    x : array_like
+        Load history (any unit), samples in time order (flattened).
+
+    Returns
+    -------
+    numpy.ndarray, shape (k,)
+        The points, in time order; empty for an empty history.
     """
     s = np.asarray(x, dtype=float).ravel()
-    if s.size < 3:  # the package's convention: nothing for one sample, the first of two
-        return s[: s.size - 1].copy()
-    tail = s[1:]
-    runs = tail[np.r_[True, tail[1:] != tail[:-1]]]  # each run of equal values once
-    w = np.r_[s[0], runs]
+    if s.size == 0:
+        return s.copy()
+    w = s[np.r_[True, s[1:] != s[:-1]]]  # each run of equal values once
+    if w.size <= 2:
+        return w
     d = np.diff(w)
     interior = np.flatnonzero(d[:-1] * d[1:] < 0) + 1
-    return np.r_[s[0], w[interior], s[-1]]
+    return np.r_[w[0], w[interior], w[-1]]
 
 
 def rainflow_cycles(x) -> np.ndarray:
     """Rainflow-count the cycles of a load history (ASTM E1049-85, 5.4.4).
+
+    The peaks and valleys come from :func:`turning_points`; the counting rules (three-point
+    comparison, half cycles for the ranges that hold the starting point and for those
+    left at the end) are the ``rainflow`` package's ``extract_cycles``.
 
     Parameters
     ----------
@@ -89,20 +106,20 @@ def rainflow_cycles(x) -> np.ndarray:
     numpy.ndarray, shape (k, 3)
         One row per counted cycle: ``range`` (peak minus valley, same unit as *x*),
         ``mean`` (same unit) and ``count`` (1.0 for a full cycle, 0.5 for a half
-        cycle), in the order the algorithm extracts them. An empty history or one
-        without any reversal gives shape (0, 3).
+        cycle), in the order the algorithm extracts them. An empty or constant history
+        gives shape (0, 3).
     """
     import rainflow
 
     arr = _check_history(x, "load history")
     turns = turning_points(arr)
-    # counting the turning points gives the same cycles (the counter's first pass keeps
-    # exactly these points); two points are a corner case of the counter, keep the history
-    series = turns if turns.size >= 3 else arr
-    rows = [(rng, mean, count) for rng, mean, count, _i0, _i1 in rainflow.extract_cycles(series)]
-    if not rows:
+    if turns.size < 2:
         return np.zeros((0, 3))
-    return np.asarray(rows, dtype=float)
+    if turns.size == 2:  # one range: step 6 counts it as a half cycle
+        a, b = float(turns[0]), float(turns[1])
+        return np.array([[abs(b - a), 0.5 * (a + b), 0.5]])
+    rows = [(rng, mean, count) for rng, mean, count, _i0, _i1 in rainflow.extract_cycles(turns)]
+    return np.asarray(rows, dtype=float).reshape(-1, 3)
 
 
 def miner_sum(cycles: np.ndarray, m: float = DEFAULT_WOHLER_M) -> float:

@@ -198,7 +198,7 @@ def read_csv_signal(path: Path, time_column: str, value_column: str, where: str)
     try:
         frame = pd.read_csv(path)
     except Exception as exc:  # pandas raises several parser error types
-        raise InputError(where, str(path), "", message=f"{where}: {str(path)!r} - a CSV file with a header row ({exc})")
+        raise InputError(where, str(path), "", message=f"{where}: {str(path)!r} - a CSV file with a header row ({exc})") from None
     for col in (time_column, value_column):
         if col not in frame.columns:
             cols = ", ".join(map(str, frame.columns))
@@ -207,7 +207,7 @@ def read_csv_signal(path: Path, time_column: str, value_column: str, where: str)
         times = frame[time_column].to_numpy(dtype=float)
         values = frame[value_column].to_numpy(dtype=float)
     except (TypeError, ValueError):
-        raise InputError(where, str(path), "", message=f"{where}: {str(path)!r} - numeric columns {time_column!r}, {value_column!r}")
+        raise InputError(where, str(path), "", message=f"{where}: {str(path)!r} - numeric columns {time_column!r}, {value_column!r}") from None
     if times.size < 2:
         raise InputError(where, str(path), "", message=f"{where}: {times.size} rows - at least 2 rows")
     if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):

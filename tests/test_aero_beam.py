@@ -3,8 +3,16 @@
 import numpy as np
 import pytest
 
-from dzvload.aero.beam import (BeamElement, BeamModel, PointMass, constrained_modes, mass_properties,
-                               modal_analysis, read_modal_csv, write_modal_csv)
+from dzvload.aero.beam import (
+    BeamElement,
+    BeamModel,
+    PointMass,
+    constrained_modes,
+    mass_properties,
+    modal_analysis,
+    read_modal_csv,
+    write_modal_csv,
+)
 from dzvload.errors import InputError
 
 

@@ -18,10 +18,8 @@ SHIPPED_MC4 = Path(__file__).resolve().parents[1] / "dzvload" / "data" / "aircra
 
 
 @pytest.fixture(scope="module")
-def bwb():
-    cfg = cfgmod.load()
-    ac = build_aircraft(cfg)
-    return ac, build_case(ac, select_cases(cfg, 4)[0], reduce_states=30)
+def bwb(bwb_chain, bwb_build):
+    return bwb_chain[1], bwb_build(4, 30)
 
 
 def test_static_loads_force_summation_equals_mode_displacement(bwb):
@@ -66,6 +64,7 @@ def test_eta_z_peaks_of_mass_case_4(bwb):
     assert 5.94 < _window_peak(open_loop, 3.0, 9.0)[0] < 5.94 * 1.02
 
 
+@pytest.mark.slow(reason="builds the chain model of all seven mass cases")
 def test_eta_z_peaks_move_down_with_fuel():
     """More fuel in the wing tanks, lower wing-bending frequencies: the first peak of MC1 lies
     above MC4's, MC7's below (Table 1 cases, same structure)."""

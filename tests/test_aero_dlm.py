@@ -136,7 +136,6 @@ def test_goland_wing_flutter_with_doublet_lattice():
     the AR 6.7 wing puts flutter above the 2-D strip-theory 137 m/s.
     """
     import scipy.interpolate
-
     from goland import CHORD, LENGTH, goland_wing
 
     n = 16
@@ -243,6 +242,7 @@ def test_aero_method_and_panels_in_the_yaml():
         cfgmod.parse(raw)
 
 
+@pytest.mark.slow(reason="doublet-lattice GAFs of the whole BWB at every reduced frequency")
 def test_model_build_with_dlm_from_the_yaml(tmp_path, capsys):
     """``dzvload model build`` reads ``aero.method: dlm`` (coarse boxes to keep it fast)."""
     import yaml

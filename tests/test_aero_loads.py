@@ -122,12 +122,9 @@ def _ma(ac, m, full, w=W, unweighted=False):
 
 
 @pytest.fixture(scope="module")
-def bwb():
-    cfg = cfgmod.load()
-    ac = build_aircraft(cfg)
-    case = select_cases(cfg, 4)[0]
-    full = modal_analysis(ac.beam, case.fuel_fraction, None, cfg.modes.damping)
-    return ac, case, full, build_case(ac, case)
+def bwb(bwb_chain, bwb_build, bwb_mc4_modes):
+    case, full = bwb_mc4_modes
+    return bwb_chain[1], case, full, bwb_build(4)
 
 
 # ------------------------------------------------------------------ statics (trim, Eq. 11 at p = 0)

@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from threadpoolctl import threadpool_limits
 
 from dzvload.aero import config as cfgmod
 from dzvload.aero.aircraft import build_aircraft, case_modes
-from dzvload.aero.beam import (ModalModel, constrained_modes, modal_analysis, rigid_mass_matrix,
-                               write_modal_csv)
-from dzvload.aero.pipeline import build_case, select_cases
+from dzvload.aero.beam import ModalModel, constrained_modes, rigid_mass_matrix, write_modal_csv
+from dzvload.aero.pipeline import build_case
 from dzvload.aero.trim import element_cut_rows, trim
 from dzvload.errors import InputError, ModelError
 
@@ -45,11 +45,8 @@ def _yaml_with_files(tmp_path: Path, entry: dict, cases=(4,)) -> Path:
 
 
 @pytest.fixture(scope="module")
-def fe_mc4():
-    cfg = cfgmod.load()
-    ac = build_aircraft(cfg)
-    case = select_cases(cfg, 4)[0]
-    return ac, case, modal_analysis(ac.beam, case.fuel_fraction, None, cfg.modes.damping)
+def fe_mc4(bwb_chain, bwb_mc4_modes):
+    return (bwb_chain[1], *bwb_mc4_modes)
 
 
 @pytest.fixture()
@@ -80,7 +77,8 @@ def test_chain_from_files_equals_chain_from_fe(tmp_path, files, fe_mc4, monkeypa
     assert np.allclose(np.abs(modal.phi[:, 3:]), np.abs(fe.phi[:, 3:]), rtol=0, atol=0)
     assert modal.grid_ids[0] == 1001 and modal.total_mass == pytest.approx(fe.total_mass, rel=1e-13)
 
-    m_file, m_fe = build_case(acf, cfg.mass_cases[0]), build_case(ac, case)
+    with threadpool_limits(limits=1):  # the FE modes of the files were computed on one BLAS thread
+        m_file, m_fe = build_case(acf, cfg.mass_cases[0]), build_case(ac, case)
     # static 1g loads of the trim (force summation; no element stiffness behind files, so no MD)
     fs = m_fe.trim.loads_force_summation
     assert np.allclose(m_file.trim.loads_force_summation, fs, rtol=0, atol=1e-9 * np.max(np.abs(fs)))

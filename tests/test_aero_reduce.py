@@ -93,16 +93,8 @@ def one_blas_thread():
 
 
 @pytest.fixture(scope="module")
-def mc4():
-    from dzvload.aero import config
-    from dzvload.aero.aircraft import build_aircraft
-    from dzvload.aero.pipeline import build_case
-
-    import threadpoolctl
-
-    cfg = config.load()
-    with threadpoolctl.threadpool_limits(1):
-        full = build_case(build_aircraft(cfg), cfg.mass_cases[3], None).full
+def mc4(bwb_build):
+    full = bwb_build(4).full
     keep = [s for s in full.states if not s.startswith("xi")]
     return full, keep
 

@@ -13,8 +13,7 @@ import pytest
 import scipy.linalg
 from test_engine_plants import make_large_plant, make_plant
 
-from dzvload.sim import MODE_NAMES, Actuator, ClosedLoop, Controller, cas, sas, simulate
-from dzvload.sim import modal
+from dzvload.sim import MODE_NAMES, Actuator, ClosedLoop, Controller, cas, modal, sas, simulate
 from dzvload.sim.engine import _equations, check_loop
 from dzvload.sim.reference import reference_simulate
 
@@ -105,10 +104,13 @@ def test_modal_batch_equals_single_runs_exactly():
             assert np.array_equal(v[i], single.signals[name][0]), (i, name)
             scale = np.abs(dense.signals[name][i]).max()
             np.testing.assert_allclose(v[i], dense.signals[name][i], rtol=0, atol=1e-9 * scale, err_msg=name)
-    part = simulate(loops, t, ref, record=["alpha", "My", "elevator_rate"], method="modal")
-    assert list(part.signals) == ["alpha", "My", "elevator_rate"]
-    for name, v in part.signals.items():
-        assert np.array_equal(v, batch.signals[name]), name
+    # a recorded signal does not depend on which others are recorded (either realisation)
+    for method, full in (("modal", batch), ("dense", dense)):
+        for record in (["alpha", "My", "elevator_rate"], ["My"], ["theta", "alpha", "q", "Fz", "eta_z_law"]):
+            part = simulate(loops, t, ref, record=record, method=method)
+            assert list(part.signals) == record
+            for name, v in part.signals.items():
+                assert np.array_equal(v, full.signals[name]), (method, record, name)
 
 
 # ---------------------------------------------------------------- building blocks

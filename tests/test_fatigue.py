@@ -99,17 +99,63 @@ def test_non_finite_history_is_an_input_error():
         rainflow_cycles([0.0, np.nan, 1.0])
 
 
-def test_turning_points_and_cycles_equal_the_rainflow_package_on_raw_histories():
-    """The vectorised reversal pass keeps what ``rainflow.reversals`` keeps; counts are unchanged."""
-    import rainflow
+def _astm_count(points):
+    """ASTM E1049-85 5.4.4 steps 1-6 written out on a sequence of peaks and valleys (test oracle)."""
+    out, stack = [], []
+    for p in points:
+        stack.append(p)
+        while len(stack) >= 3:
+            X, Y = abs(stack[-1] - stack[-2]), abs(stack[-2] - stack[-3])
+            if X < Y:
+                break
+            if len(stack) == 3:  # Y holds the starting point: half cycle, drop the first point
+                out.append((Y, 0.5 * (stack[0] + stack[1]), 0.5))
+                stack.pop(0)
+            else:  # a full cycle: drop the peak and the valley of Y
+                out.append((Y, 0.5 * (stack[-2] + stack[-3]), 1.0))
+                del stack[-3:-1]
+    out += [(abs(b - a), 0.5 * (a + b), 0.5) for a, b in zip(stack, stack[1:])]
+    return out
 
+
+def test_turning_points_are_the_histories_end_points_and_slope_reversals():
+    from dzvload.fatigue import turning_points
+
+    # the standard's example is its own sequence of peaks and valleys, end points included
+    assert turning_points(ASTM_HISTORY).tolist() == ASTM_HISTORY
+    cases = {
+        (): [], (3.0,): [3.0], (3.0, 3.0, 3.0): [3.0],                 # no range at all
+        (-42.0, 16.0): [-42.0, 16.0],                                  # two points, one range
+        (0.0, 1.0, 2.0, 5.0): [0.0, 5.0],                              # a ramp: its ends only
+        (0.0, 1.0, 1.0, 0.0): [0.0, 1.0, 0.0],                         # a plateau reversal counts once
+        (0.0, 0.0, 1.0, 1.0): [0.0, 1.0],                              # plateaus at both ends
+        (1.0, 2.0, 2.0, 3.0, 0.0): [1.0, 3.0, 0.0],                    # a plateau inside a rise is no reversal
+    }
+    for hist, want in cases.items():
+        assert turning_points(np.array(hist)).tolist() == want, hist
+
+
+def test_end_ranges_are_half_cycles_by_step_6():
+    # two points: one range, one half cycle (step 6)
+    assert rainflow_cycles([-42.0, 16.0]).tolist() == [[58.0, -13.0, 0.5]]
+    # a monotone ramp sampled densely: one half cycle of its whole rise
+    assert rainflow_cycles(np.linspace(-1.0, 4.0, 101)).tolist() == [[5.0, 1.5, 0.5]]
+    # a trailing plateau adds nothing
+    assert rainflow_cycles([0.0, 2.0, 2.0, 2.0]).tolist() == [[2.0, 1.0, 0.5]]
+
+
+def test_counts_follow_the_standard_rules_on_random_histories():
+    """The count equals steps 1-6 of 5.4.4 applied to the peak-valley sequence, on any history."""
     from dzvload.fatigue import turning_points
 
     rng = np.random.default_rng(11)
-    for _ in range(800):
+    for _ in range(400):
         n = int(rng.integers(0, 60))
         x = np.round(rng.normal(size=n) * rng.choice([0.5, 3.0, 50.0]))  # rounding makes plateaus
-        assert np.array_equal(turning_points(x), np.array([v for _i, v in rainflow.reversals(x)], dtype=float))
-        if n:
-            ref = np.array([c[:3] for c in rainflow.extract_cycles(x)], dtype=float).reshape(-1, 3)
-            assert np.array_equal(rainflow_cycles(x), ref)
+        pts = turning_points(x)
+        # peaks and valleys alternate: every interior point is a strict extremum of its neighbours
+        if pts.size >= 3:
+            d = np.diff(pts)
+            assert np.all(d[:-1] * d[1:] < 0)
+        got = [tuple(r) for r in rainflow_cycles(x)] if n else []
+        assert got == _astm_count(pts.tolist())

@@ -20,7 +20,7 @@ def _rows(peak_red, abs_red, delay=None, osc=None, peak=None):
         rows.append({"mass_case": mc, "controller": c, "signal": s, "metric": m, "value": v, "unit": u})
 
     for load in LOADS:
-        for i, mc in enumerate(MCS):
+        for _i, mc in enumerate(MCS):
             add(mc, "none", load, "oscillation_index", (osc or {}).get(load, 0.5), "-")
     for (c, load), vals in peak_red.items():
         for mc, v in zip(MCS, vals):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -93,7 +94,7 @@ def test_select_rename_add_output_and_require():
 
 def test_plant_is_immutable():
     p = sdof()
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         p.name = "other"
     with pytest.raises(ValueError):
         p.A[0, 0] = 5.0

@@ -12,13 +12,12 @@ import sys
 
 import numpy as np
 import pytest
+from test_plots_fixture import CONTROLLERS, write_synthetic_results
 
 from dzvload import metrics as M
 from dzvload.errors import InputError
 from dzvload.report import plots
 from dzvload.report.tables import read_metrics_csv
-
-from test_plots_fixture import CONTROLLERS, write_synthetic_results
 
 MINI_STUDY = """\
 name: mini

@@ -6,11 +6,10 @@ import base64
 import re
 
 import pytest
+from test_plots_fixture import CONTROLLERS, write_synthetic_results
 
 from dzvload.report import html as H
 from dzvload.report.plots import Drawn, controller_styles
-
-from test_plots_fixture import CONTROLLERS, write_synthetic_results
 
 # a real 1x1 PNG
 _PNG = base64.b64decode(

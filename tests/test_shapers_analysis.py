@@ -15,6 +15,7 @@ from dzvload.errors import InputError
 from dzvload.shapers import (
     DCGainWarning,
     ImpulseTrain,
+    analysis,
     cascade,
     datasheet,
     design,
@@ -24,7 +25,6 @@ from dzvload.shapers import (
     insensitivity_band,
     sensitivity,
 )
-from dzvload.shapers import analysis
 
 W0, W1 = 5.94, 12.58
 

@@ -76,7 +76,7 @@ def test_apply_cascade_matches_nested_quadrature():
         c = f1.B / f1.L
         lo, hi = f1.alpha * f1.T, f1.T
         pts = [t[k] - x for x in kinks if lo < t[k] - x < hi]
-        val, _ = quad(lambda eta: w(t[k] - eta), lo, hi, points=pts or None, limit=400, epsabs=1e-12)
+        val, _ = quad(lambda eta, k=k: w(t[k] - eta), lo, hi, points=pts or None, limit=400, epsabs=1e-12)
         ref = f1.A * w(t[k]) + c * val
         assert y[k] == pytest.approx(ref, abs=1e-9)
 
@@ -95,7 +95,7 @@ def test_apply_keeps_constants_and_batches():
 def test_step_closed_forms():
     # ZV: A, then 1 after T; D^alpha ZV: A, ramp of slope (1-A)/((1-alpha)T) on [alpha T, T], then 1
     zv = design("zv", W0, 0.1)
-    (A, B), (_, T) = zv.impulses["amplitudes"], zv.impulses["times"]
+    (A, _), (_, T) = zv.impulses["amplitudes"], zv.impulses["times"]
     t = np.array([-0.1, 0.0, 0.5 * T, T - 1e-9, T, 2 * T])
     assert np.allclose(zv.step(t), [0, A, A, A, 1, 1], atol=1e-15)
     d = design("dzv", W0, 0.1, alpha=0.25)

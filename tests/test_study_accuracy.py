@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from study_reference import SIGNALS, reference_errors, run_subset
 
 from dzvload import runner
@@ -26,6 +25,7 @@ def run4():
     return run_subset(STUDY)
 
 
+@pytest.mark.slow(reason="solve_ivp fine-tolerance reference of whole study cases")
 @pytest.mark.parametrize("label", ["none", "DZV"])
 def test_rate_limited_study_matches_fine_step_reference(run4, label):
     res, out = run4

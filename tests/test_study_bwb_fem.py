@@ -19,9 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from threadpoolctl import threadpool_limits
-
-from study_reference import run_subset, reference_errors
+from study_reference import reference_errors, run_subset
 
 from dzvload.models.io import read_npz
 
@@ -35,17 +33,11 @@ def _freqresp(a, b, c, d, w):
     return np.array([c @ np.linalg.solve(1j * wi * np.eye(n) - a, b[:, 0]) + d[:, 0] for wi in w])
 
 
-def test_shipped_mass_case_4_is_the_chain_rebuilt():
-    from dzvload.aero import config as cfgmod
-    from dzvload.aero.aircraft import build_aircraft
-    from dzvload.aero.pipeline import build_case, select_cases
+def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_build):
     from dzvload.aero.trim import LOAD_NAMES
 
     shipped = read_npz(SHIPPED / "bwb_mc4.npz")
-    cfg = cfgmod.load(None)
-    with threadpool_limits(limits=1):
-        ac = build_aircraft(cfg)
-        m = build_case(ac, select_cases(cfg, 4)[0], 32, "modal")
+    m = bwb_build(4, 32, "modal")
     red = m.reduced.model
     assert red.states == shipped.states and red.outputs == shipped.outputs
     w = np.geomspace(0.5, 30.0, 120)
@@ -75,6 +67,7 @@ def run4():
     return run_subset(STUDY)
 
 
+@pytest.mark.slow(reason="solve_ivp fine-tolerance reference of 32-state study cases over 20 s")
 @pytest.mark.parametrize("label", ["none", "DZV"])
 def test_bwb_fem_study_matches_fine_step_reference(run4, label):
     res, out = run4

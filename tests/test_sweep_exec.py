@@ -134,6 +134,7 @@ def test_chunk_size_and_local_pool_give_the_same_dataset(case, tmp_path):
     assert _chunk_bytes(tmp_path / "pool") == _chunk_bytes(case["ref"])
 
 
+@pytest.mark.dask
 def test_dask_cluster_survives_a_killed_worker(case, tmp_path):
     from distributed import Client, LocalCluster
 

@@ -168,7 +168,7 @@ def build_aircraft(cfg: cfgmod.AircraftFem) -> Aircraft:
     fl = flight_condition(cfg.flight)
     b_ref = 0.5 * cfg.reference.chord
     area = []
-    for comp, ie, sa, sb, t, up, e1 in strip_data:
+    for _comp, ie, sa, sb, t, _up, _e1 in strip_data:
         chord = _interp(sa, sb, t, "chord")
         n1, n2 = elements[ie].nodes
         dy = xyz[n2] - xyz[n1]
@@ -179,7 +179,7 @@ def build_aircraft(cfg: cfgmod.AircraftFem) -> Aircraft:
     ar = (2 * semispan) ** 2 / (2 * s_half)
     # area-weighted half-chord sweep of the lifting strips
     sweeps, weights = [], []
-    for (comp, ie, sa, sb, t, up, e1), a in zip(strip_data, area):
+    for (comp, ie, sa, sb, _t, _up, _e1), a in zip(strip_data, area):
         f = comp.lifting.axis_chord_fraction
         n1, n2 = elements[ie].nodes
         x1 = xyz[n1, 0] + (0.5 - f) * _chord_at(sa, sb, xyz, n1)
@@ -193,7 +193,7 @@ def build_aircraft(cfg: cfgmod.AircraftFem) -> Aircraft:
 
     elev = cfg.controls["elevator"]
     rows = []
-    for (comp, ie, sa, sb, t, up, e1) in strip_data:
+    for (comp, ie, sa, sb, t, up, _e1) in strip_data:
         n1, n2 = elements[ie].nodes
         p = 0.5 * (xyz[n1] + xyz[n2])
         chord = _interp(sa, sb, t, "chord")

@@ -837,7 +837,7 @@ def _equations(mdl: _Model, r: dict[str, Any]) -> np.ndarray:
     ix = r["ix"]
     n = ix.n
     eq = np.zeros((3 + n, ix.size))
-    for (x, y, Fx, Fy, Fz, M, mult, wing, j) in r["elems"]:
+    for (x, _y, Fx, _Fy, Fz, M, mult, wing, j) in r["elems"]:
         eq[0] += mult * Fx
         eq[1] += mult * Fz
         eq[2] += mult * (-x * Fz + M)
@@ -845,7 +845,7 @@ def _equations(mdl: _Model, r: dict[str, Any]) -> np.ndarray:
             h = mdl.modal_height(j, x)
             for i in range(n):
                 eq[3 + i] += mult * (h[i] * Fz + mdl.stw[j, i] * M)
-    for (x, y, Fx, Fz, mult, wing, k) in r["masses"]:
+    for (x, _y, Fx, Fz, mult, wing, k) in r["masses"]:
         eq[0] += mult * Fx
         eq[1] += mult * Fz
         eq[2] += mult * (-x * Fz)
@@ -866,14 +866,14 @@ def _root_loads(mdl: _Model, r: dict[str, Any]) -> np.ndarray:
     F = np.zeros((3, ix.size))
     Mo = np.zeros((3, ix.size))
     xc, yc = mdl.x_cut, mdl.yr
-    for (x, y, Fx, Fy, Fz, M, mult, wing, j) in r["elems"]:
+    for (x, y, Fx, Fy, Fz, M, _mult, wing, _j) in r["elems"]:
         if not wing:
             continue
         F += np.array([Fx, Fy, Fz])
         Mo[0] += (y - yc) * Fz
         Mo[1] += -(x - xc) * Fz + M
         Mo[2] += (x - xc) * Fy - (y - yc) * Fx
-    for (x, y, Fx, Fz, mult, wing, k) in r["masses"]:
+    for (x, y, Fx, Fz, _mult, wing, _k) in r["masses"]:
         if not wing:
             continue
         F[0] += Fx

@@ -305,7 +305,7 @@ def _claim_c4(lk: _Lookup, ctx: ReportContext, shapers: list[str], notch: list[s
             lines.append(f"- **C4** ({nt}): not evaluated (all mass cases equally detuned).")
             continue
 
-        def near_far(c: str) -> tuple[float, float]:
+        def near_far(c: str, near=near, far=far) -> tuple[float, float]:
             mean = lambda mcs: _nanmean([lk.get(mc, c, ld, ctx.peak_metric) for mc in mcs for ld in driven])
             return mean(near), mean(far)
 

@@ -244,7 +244,7 @@ def _ei_normalised(humps: int, zeta: float, vtol: float) -> tuple[tuple[float, .
         # damping stretches the impulse times like 1/sqrt(1 - zeta^2) (as for ZV)
         grow = math.sqrt((1 - z * z) / (1 - z_next * z_next))
         guess[n : 2 * n - 1] *= grow
-        xn = _newton_system(lambda y: ei_constraints(humps, z_next, vtol, y), guess)
+        xn = _newton_system(lambda y, z_next=z_next: ei_constraints(humps, z_next, vtol, y), guess)
         if xn is None or not _valid(humps, xn):
             if step < 1e-3:
                 raise InputError("zeta", zeta, f"no {humps}-hump EI solution beyond zeta = {z:.3f} for vtol = {vtol}")

@@ -38,7 +38,7 @@ KData = namedtuple("KData", [
     "N", "v",                   # (L, 5, 4, 4) exogenous dynamics, (L, 5, nw) rank-one rows
     "ser", "p",                 # (L, 5, pmax, nw) series rows l_k, (L, 5) their number
     "snap_on", "snap",          # (L, 5) delta held (tau = 0 saturated) and its value
-    "orow",                     # (L, nout, nw) recorded plant outputs
+    "orow",                     # (L, nout, nw) recorded plant outputs, padded to a multiple of 4 rows
 ])
 
 _MAX_SWITCHES = 12  # as dzvload.sim.engine._MAX_SWITCHES
@@ -69,11 +69,15 @@ def _functionals(fr, nf, z, f):
 
 @nb.njit(inline="always", **_OPTS)
 def _store(out, modes_out, row, k, m, z, f, ol, nout, pslot, act_slot, rc):
-    """Sample ``k``: plant outputs ``ol @ z`` (four at a time: one pass over ``z``),
-    actuator signals from the functionals ``f``, mode."""
+    """Sample ``k``: plant outputs ``ol @ z``, actuator signals from the functionals ``f``, mode.
+
+    The outputs go four at a time (one pass over ``z``); ``ol`` is padded to a multiple
+    of four rows (``pslot`` -1: not stored), so every output is computed by the same
+    code in some lane of a group of four, and its value depends on its own row and ``z``
+    only, not on which other signals are recorded.
+    """
     nw = z.shape[0]
-    o = 0
-    while o + 4 <= nout:
+    for o in range(0, nout, 4):
         r0, r1, r2, r3 = ol[o], ol[o + 1], ol[o + 2], ol[o + 3]
         a0 = a1 = a2 = a3 = 0.0
         for i in range(nw):
@@ -82,18 +86,14 @@ def _store(out, modes_out, row, k, m, z, f, ol, nout, pslot, act_slot, rc):
             a1 += r1[i] * zi
             a2 += r2[i] * zi
             a3 += r3[i] * zi
-        out[pslot[o], row, k] = a0
-        out[pslot[o + 1], row, k] = a1
-        out[pslot[o + 2], row, k] = a2
-        out[pslot[o + 3], row, k] = a3
-        o += 4
-    while o < nout:
-        ro = ol[o]
-        acc = 0.0
-        for i in range(nw):
-            acc += ro[i] * z[i]
-        out[pslot[o], row, k] = acc
-        o += 1
+        if pslot[o] >= 0:
+            out[pslot[o], row, k] = a0
+        if pslot[o + 1] >= 0:
+            out[pslot[o + 1], row, k] = a1
+        if pslot[o + 2] >= 0:
+            out[pslot[o + 2], row, k] = a2
+        if pslot[o + 3] >= 0:
+            out[pslot[o + 3], row, k] = a3
     if act_slot[0] >= 0:
         out[act_slot[0], row, k] = f[1]
     if act_slot[1] >= 0:

@@ -893,11 +893,12 @@ def _simulate_group(loops, where_idx, prepared, dt, r, s, record, signals, modes
         W[:, :, nz + 1] = s[:, k0:k1]
         W[:, :, nz + 2] = 1.0
         modes_out[rows_of, k0:k1] = M
-        Y = np.matmul(W, rows)
+        # one product per signal: a signal's rounding does not depend on which others are recorded
         for j, name in enumerate(plain):
-            signals[name][rows_of, k0:k1] = Y[:, :, j]
+            signals[name][rows_of, k0:k1] = np.matmul(W, rows[:, :, j:j + 1])[:, :, 0]
         if want_rate:
-            sel = np.take_along_axis(Y[:, :, npl:], M[:, :, None].astype(np.intp), axis=2)
+            Y = np.matmul(W, rows[:, :, npl:])
+            sel = np.take_along_axis(Y, M[:, :, None].astype(np.intp), axis=2)
             signals["elevator_rate"][rows_of, k0:k1] = sel[:, :, 0]
 
     _march(ops, modes, loop_of, mds, z0, np.ascontiguousarray(r.T), np.ascontiguousarray(s.T), dt, flush)

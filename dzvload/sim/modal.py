@@ -55,9 +55,9 @@ from dzvload.sim.engine import (
     GUARD_TOL,
     LIN,
     ClosedLoop,
-    _equations,
     _blas_single,
     _Equations,
+    _equations,
     _EquationView,
     _initial_state,
     _linear_eig,
@@ -553,6 +553,11 @@ def _plant_rows(md: ModalModes, loop: ClosedLoop, names: list[str]) -> np.ndarra
     return md.out_rows[[loop.outputs.index(name) for name in names]]
 
 
+def _padded(n: int) -> int:
+    """Rows of the kernel's output block: *n* rounded up to a multiple of 4 (at least 4)."""
+    return max(4, -(-n // 4) * 4)
+
+
 def kernel_data(loops: list, mds: list, plant: list[str]):
     """The compiled kernel's per-loop arrays (:class:`dzvload.sim._kernel.KData`), padded.
 
@@ -585,7 +590,7 @@ def kernel_data(loops: list, mds: list, plant: list[str]):
         GNc=np.zeros((L, 5, 4, nlmax), dtype=complex), uc=np.zeros((L, 5, nlmax), dtype=complex),
         N=np.zeros((L, 5, 4, 4)), v=np.zeros((L, 5, nw)), ser=np.zeros((L, 5, pmax, nw)),
         p=np.zeros((L, 5), dtype=np.int64), snap_on=np.zeros((L, 5), dtype=np.bool_), snap=np.zeros((L, 5)),
-        orow=np.zeros((L, max(1, len(plant)), nw)),
+        orow=np.zeros((L, _padded(len(plant)), nw)),
     )
     for i, (lp, md) in enumerate(zip(loops, mds)):
         nd, npair, ne, nl = md.nd, md.npair, md.nw - md.nd, md.lam.size
@@ -663,7 +668,8 @@ def simulate_group(loops, mds, where_idx, dt, ref, record, store, modes_out) -> 
             umd.append(md)
         loop_of[b] = uniq[id(lp)]
     plant = [name for name in record if name not in ("elevator", "elevator_rate", "elevator_cmd")]
-    pslot = np.array([record.index(name) for name in plant], dtype=np.int64)
+    pslot = np.full(_padded(len(plant)), -1, dtype=np.int64)
+    pslot[: len(plant)] = [record.index(name) for name in plant]
     act_slot = np.array([record.index(s) if s in record else -1 for s in ("elevator", "elevator_rate", "elevator_cmd")],
                         dtype=np.int64)
     data = kernel_data(ulp, umd, plant)
@@ -674,4 +680,4 @@ def simulate_group(loops, mds, where_idx, dt, ref, record, store, modes_out) -> 
         s0 = (ref[row, 1] - ref[row, 0]) / dt
         Z[b], mode[b] = _initial_state(umd[loop_of[b]], loops[b], ref[row, 0], s0)
     _kernel.march(data, np.arange(B, dtype=np.int64), Z, mode, loop_of, np.asarray(where_idx, dtype=np.int64),
-                  np.ascontiguousarray(ref), dt, GUARD_TOL, len(plant), pslot, act_slot, store, modes_out)
+                  np.ascontiguousarray(ref), dt, GUARD_TOL, pslot.size if plant else 0, pslot, act_slot, store, modes_out)

@@ -43,6 +43,7 @@ from dzvload.sweep import paths as P
 from dzvload.sweep.sampling import design as make_design
 from dzvload.sweep.spec import SweepSpec, TuneSpec
 
+
 def _metric_fn(name: str) -> Callable[[np.ndarray, float], np.ndarray]:
     """The objective metric: runner metric name -> function of (response, static load)."""
     from dzvload import metrics as M
