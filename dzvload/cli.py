@@ -5,8 +5,11 @@ Commands live in :mod:`dzvload.commands` (one module per topic, each with a
 imports (numpy, scipy, matplotlib) happen inside the command functions so that
 ``dzvload --help`` and the design commands start fast.
 
-Errors: a :class:`dzvload.errors.DzvloadError` or a usage error becomes exit code 2 and
-one line on stderr; ``--debug`` shows the traceback instead.
+Exit codes: 0 success; 1 a baseline comparison found metrics that moved; 2 bad input (a
+:class:`dzvload.errors.DzvloadError`, a usage error, or an operating-system error such as
+an unreadable file or an impossible path: one line on stderr, no traceback unless
+``--debug``); 130 interrupted (SIGINT, Ctrl-C) and 143 terminated (SIGTERM), each with one
+line saying what was kept.
 """
 
 from __future__ import annotations
@@ -57,12 +60,34 @@ for _mod in (_shaper_cmds, _model_cmds, _study_cmds, _plot_cmds, _sweep_cmds):
     _mod.register(app)
 
 
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM, raised in the main thread so that every ``finally`` runs (temporary
+    files go). Not a KeyboardInterrupt: typer would turn that into a silent exit code."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _on_signal(signum, frame):  # pragma: no cover - exercised by the fault tests in a subprocess
+    raise Interrupted(signum)
+
+
+_INTERRUPTED = ("nothing of an unfinished run was written; a sweep keeps its finished chunks "
+                "and the same command resumes it")
+
+
 def main(argv: Optional[list[str]] = None) -> None:
-    """Entry point of the console script; exit code 0 ok, 1 regression/diff, 2 bad input."""
-    from dzvload.errors import DzvloadError
+    """Entry point of the console script (exit codes: module docstring)."""
+    import signal
+
+    from dzvload.errors import DzvloadError, shown
 
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
+    if argv is None:  # the console script, not a call from Python
+        signal.signal(signal.SIGTERM, _on_signal)
+        signal.signal(signal.SIGINT, _on_signal)
     try:
         rv = app(args=args, standalone_mode=False, prog_name="dzvload")
     except DzvloadError as exc:
@@ -70,9 +95,20 @@ def main(argv: Optional[list[str]] = None) -> None:
             raise
         typer.echo(f"error: {exc}", err=True)
         sys.exit(2)
-    except typer.Abort:
-        typer.echo("aborted", err=True)
+    except (typer.Abort, KeyboardInterrupt):
+        typer.echo(f"interrupted (SIGINT): {_INTERRUPTED}", err=True)
         sys.exit(130)
+    except Interrupted as exc:
+        term = exc.signum == signal.SIGTERM
+        typer.echo(f"{'terminated (SIGTERM)' if term else 'interrupted (SIGINT)'}: {_INTERRUPTED}", err=True)
+        sys.exit(143 if term else 130)
+    except OSError as exc:
+        if debug:
+            raise
+        path = exc.filename if exc.filename is not None else "?"
+        reason = exc.strerror or type(exc).__name__
+        typer.echo(f"error: {shown(str(path), 120)}: {reason} - a path that can be read and written", err=True)
+        sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except Exception as exc:

@@ -2,7 +2,9 @@
 
 The command line turns a :class:`DzvloadError` into exit code 2 and one line on stderr,
 ``error: <where>: <value> - <allowed>``, with no traceback unless ``--debug`` is given.
-``where`` is an option name (``--zeta``) or a YAML path (``controllers[2].omega``).
+``where`` is an option name (``--zeta``) or a YAML path (``controllers[2].omega``);
+values are shown through :func:`shown`, a bounded view (a huge value never makes a huge
+message).
 """
 
 from __future__ import annotations
@@ -37,3 +39,27 @@ class ModelError(DzvloadError):
 
 class SimulationError(DzvloadError):
     """A study that cannot be simulated as asked (unstable loop, step too coarse...)."""
+
+
+def shown(value: Any, n: int = 60) -> str:
+    """A bounded ``repr``: containers cut after a few items and levels (their order kept),
+    long texts cut, the whole at most *n* characters; never the repr of a huge value."""
+    s = _bounded(value, 3)
+    return s if len(s) <= n else s[: n - 3] + "..."
+
+
+def _bounded(value: Any, depth: int, items: int = 6, text: int = 80) -> str:
+    if isinstance(value, (list, tuple)):
+        if depth <= 0:
+            return "[...]" if isinstance(value, list) else "(...)"
+        parts = [_bounded(v, depth - 1) for v in value[:items]] + (["..."] if len(value) > items else [])
+        body = ", ".join(parts)
+        return f"[{body}]" if isinstance(value, list) else (f"({body},)" if len(value) == 1 else f"({body})")
+    if isinstance(value, dict):
+        if depth <= 0:
+            return "{...}"
+        parts = [f"{_bounded(k, 0)}: {_bounded(v, depth - 1)}" for k, v in list(value.items())[:items]]
+        return "{" + ", ".join(parts + (["..."] if len(value) > items else [])) + "}"
+    if isinstance(value, str) and len(value) > text:
+        return repr(value[:text]) + "..."
+    return repr(value)

@@ -283,20 +283,9 @@ def _gains(obj: Any, keys: Sequence[str]) -> Optional[dict[str, float]]:
     return {k: float(getattr(obj, k)) for k in keys if hasattr(obj, k)}
 
 
-def _file_plant(study, spec, i: int, base_dir: Path, inputs: list):
-    """Plant of mass case *i* from a .npz/.mat file, renamed by the study's signal map.
-
-    The file's names are checked against ``aircraft.signals`` first, so that a name the
-    file does not have is reported at its YAML path; then
-    :func:`dzvload.models.io.read_plant` reads it (shapes, finiteness) and
-    :meth:`Plant.rename` maps the names to the standard ones.
-    """
+def _file_path(study, rel: str, fwhere: str, base_dir: Path, inputs: list) -> tuple[Path, str]:
+    """The model file at *rel* (checked, recorded in *inputs*) and its format."""
     ac = study.aircraft
-    where = f"mass_cases[{i}].plant"
-    if spec.plant.file is not None:
-        rel, fwhere = spec.plant.file, f"{where}.file"
-    else:
-        rel, fwhere = ac.file, "aircraft.file"
     path = S.resolve_path(base_dir, rel)
     if not path.is_file():
         raise _err(InputError, fwhere, repr(rel), "an existing .npz or .mat model file (relative to the study file)")
@@ -305,28 +294,58 @@ def _file_plant(study, spec, i: int, base_dir: Path, inputs: list):
         raise _err(InputError, fwhere, repr(rel), "a .npz or .mat file (or set aircraft.format)")
     if fmt != path.suffix.lower().lstrip("."):
         raise _err(InputError, "aircraft.format", repr(fmt), f"the format of the file's extension ({rel})")
-    if spec.plant.prefix is not None and fmt == "npz":
-        raise _err(InputError, f"{where}.prefix", repr(spec.plant.prefix), "no prefix with .npz files (one plant per file; prefixes select mass cases in a .mat file)")
     if not any(r["path"] == rel for r in inputs):
         inputs.append(_input_record(fwhere, path, rel))
+    return path, fmt
+
+
+def _read_model(path: Path, rel: str, fwhere: str, prefix: Optional[str], pwhere: str):
+    """A plant of a model file, errors located at the YAML path (*pwhere* for a prefix)."""
     from dzvload.models import io as mio
 
     try:
-        raw = mio.read_plant(path, prefix=spec.plant.prefix)
+        return mio.read_plant(path, prefix=prefix)
     except DzvloadError as exc:
         exc.where = str(exc.where or "").replace(str(path), rel)
-        raise _rewrap(exc, f"{where}.prefix" if spec.plant.prefix is not None and "prefix" in str(exc.allowed) else fwhere, ModelError) from None
+        at = pwhere if prefix is not None and "prefix" in str(exc.allowed) else fwhere
+        raise _rewrap(exc, at, ModelError) from None
+
+
+def _file_signal(name: str, names: list[str]) -> Optional[str]:
+    """A signal of the file by name, or by its 0-based index given as a string."""
+    if name in names:
+        return name
+    if name.isdigit() and int(name) < len(names):
+        return names[int(name)]
+    return None
+
+
+def _standard_names(study, raw, rel: str):
+    """The plant with dzvload's standard signal names (``aircraft.signals``, or as the file has them)."""
+    from dzvload.models.statespace import STANDARD_OUTPUTS
+
     names_in, names_out = [str(x) for x in raw.inputs], [str(x) for x in raw.outputs]
-    sig = ac.signals
-    if sig.elevator not in names_in:
+    sig = study.aircraft.signals
+    if sig is None:
+        if "elevator" not in names_in:
+            raise _err(ModelError, "aircraft.signals", "missing",
+                       f"a signal map: {rel} has no input named 'elevator' (inputs: {', '.join(names_in)})")
+        if not any(o in STANDARD_OUTPUTS for o in names_out):
+            raise _err(ModelError, "aircraft.signals", "missing",
+                       f"a signal map: no output of {rel} has a standard name ({', '.join(names_out)}); "
+                       f"standard: {', '.join(STANDARD_OUTPUTS)}")
+        return raw
+    elevator = _file_signal(sig.elevator, names_in)
+    if elevator is None:
         raise _err(ModelError, "aircraft.signals.elevator", repr(sig.elevator), f"an input of {rel}: {', '.join(names_in)}")
-    mapping = {sig.elevator: "elevator"}
+    mapping = {elevator: "elevator"}
     for std, name in sig.outputs.items():
-        if name not in names_out:
+        got = _file_signal(name, names_out)
+        if got is None:
             raise _err(ModelError, f"aircraft.signals.outputs.{std}", repr(name), f"an output of {rel}: {', '.join(names_out)}")
-        if name in mapping:
+        if got in mapping:
             raise _err(ModelError, f"aircraft.signals.outputs.{std}", repr(name), "a file signal mapped to one standard name only")
-        mapping[name] = std
+        mapping[got] = std
     clash = [n for n in names_out if n not in mapping and n in mapping.values()]
     if clash:
         raise _err(ModelError, "aircraft.signals.outputs", repr(clash[0]),
@@ -337,6 +356,50 @@ def _file_plant(study, spec, i: int, base_dir: Path, inputs: list):
         raise _rewrap(exc, "aircraft.signals", ModelError) from None
 
 
+def _meta_defaults(plant) -> Optional[dict]:
+    """What a model file's meta gives a mass case: SAS/CAS gains, 1 g loads, fuel fraction, name."""
+    meta = getattr(plant, "meta", None) or {}
+    got = {k: meta[k] for k in ("sas_gains", "cas_gains", "static_loads", "fuel_fraction") if k in meta}
+    return got or None
+
+
+def _file_cases(study, base_dir: Path, inputs: list) -> list[tuple]:
+    """``(spec or None, defaults, yaml path, id, plant)`` of every mass case from model files.
+
+    Without ``mass_cases`` the cases are the plants of ``aircraft.file``: its one plant
+    (id ``1``) or one per variable prefix (id = the prefix).
+    """
+    ac = study.aircraft
+    out = []
+    if study.mass_cases is None:
+        path, _ = _file_path(study, ac.file, "aircraft.file", base_dir, inputs)
+        from dzvload.models import io as mio
+
+        try:
+            prefixes = mio.plant_prefixes(path)
+        except DzvloadError as exc:
+            exc.where = str(exc.where or "").replace(str(path), ac.file)
+            raise _rewrap(exc, "aircraft.file", ModelError) from None
+        for pre in prefixes or [None]:
+            raw = _read_model(path, ac.file, "aircraft.file", pre, "aircraft.file")
+            plant = _standard_names(study, raw, ac.file)
+            out.append((None, _meta_defaults(raw), "aircraft.file", pre or "1", plant))
+        return out
+    for i, m in enumerate(study.mass_cases):
+        where = f"mass_cases[{i}].plant"
+        own = m.plant is not None and m.plant.file is not None
+        rel, fwhere = (m.plant.file, f"{where}.file") if own else (ac.file, "aircraft.file")
+        path, _ = _file_path(study, rel, fwhere, base_dir, inputs)
+        prefix = m.plant.prefix if m.plant is not None else None
+        if prefix is None and not own:
+            from dzvload.models import io as mio
+
+            found = mio.plant_prefixes(path)
+            if found:
+                raise _err(InputError, f"{where}.prefix", "missing", f"the mass case's prefix in {rel}: {', '.join(found)}")
+        raw = _read_model(path, rel, fwhere, prefix, f"{where}.prefix")
+        out.append((m, _meta_defaults(raw), f"mass_cases[{i}]", str(m.id), _standard_names(study, raw, rel)))
+    return out
 def with_eta_z_law(plant):
     if hasattr(plant, "with_eta_z_law"):
         return plant.with_eta_z_law()
@@ -449,42 +512,50 @@ def _static_loads(spec: Optional[S.MassCaseSpec], default) -> dict[str, float]:
     return out
 
 
-def _mass_cases(study, base_dir: Path, inputs: list) -> list[ResolvedMassCase]:
+def _mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] = None) -> list[ResolvedMassCase]:
     from dzvload.sim import ClosedLoop
 
     actuator = build_actuator(study)
+    files = not isinstance(study.aircraft, S.BuiltinAircraft)
     resolved = []
-    if isinstance(study.aircraft, S.BuiltinAircraft):
+    if not files:
         chain = study.aircraft.builtin == "bwb_fem"
         for m, c, where in (_chain(study, inputs) if chain else _surrogate(study, base_dir, inputs)):
             mc_id = str(m.id) if m is not None else str(_attr(c, "id"))
-            name = (m.name if m is not None and m.name else None) or str(_attr(c, "name", default=f"mass case {mc_id}"))
-            fuel = m.fuel_fraction if m is not None and m.fuel_fraction is not None else _attr(c, "fuel_fraction")
-            plant = _attr(c, "plant")
-            resolved.append((m, c, where, mc_id, name, fuel, plant))
+            resolved.append((m, c, where, mc_id, _attr(c, "plant")))
     else:
-        for i, m in enumerate(study.mass_cases):
-            plant = _file_plant(study, m, i, base_dir, inputs)
-            resolved.append((m, None, f"mass_cases[{i}]", str(m.id), m.name or f"mass case {m.id}", m.fuel_fraction, plant))
+        resolved = _file_cases(study, base_dir, inputs)
 
     out = []
-    for m, default, where, mc_id, name, fuel, plant in resolved:
+    no_law = []
+    for m, default, where, mc_id, plant in resolved:
+        name = (m.name if m is not None and m.name else None) or str(_attr(default, "name", default=f"mass case {mc_id}"))
+        fuel = m.fuel_fraction if m is not None and m.fuel_fraction is not None else _attr(default, "fuel_fraction")
         try:
             plant = with_eta_z_law(plant)
         except DzvloadError as exc:
-            raise _rewrap(exc, "aircraft.signals.outputs" if default is None else where) from None
-        ctrl = _controller(study, m, default, where)
+            if not files:
+                raise _rewrap(exc, where) from None
+            no_law.append(str(exc.value))
+        try:
+            ctrl = _controller(study, m, default, where)
+        except InputError:
+            if m is not None or not files:
+                raise
+            raise _err(InputError, "mass_cases", "missing",
+                       f"mass cases with {study.loop.type.upper()} gains: plant {mc_id!r} of aircraft.file has none in its meta") from None
         try:
             loop = ClosedLoop(plant, ctrl, actuator, label=f"mass case {mc_id}")
         except DzvloadError as exc:
-            raise _rewrap(exc, "aircraft.signals" if default is None else where) from None
+            raise _rewrap(exc, "aircraft.signals" if files else where) from None
         out.append(ResolvedMassCase(
             id=mc_id, name=name, where=where, fuel_fraction=None if fuel is None else float(fuel),
             plant=plant, static_loads=_static_loads(m, default), loop=loop,
         ))
+    if no_law and warns is not None:
+        warns.append(f"aircraft: no eta_z_law output and no {no_law[0]} to form it (Eq. 17): "
+                     "the eta_z-law figures are left out")
     return out
-
-
 # =========================================================================== controllers
 
 _FILTER_KINDS = ("butterworth", "bessel", "notch")
@@ -650,7 +721,12 @@ def pilot_signal(study, t: np.ndarray, base_dir: Path, inputs: list) -> np.ndarr
     times, values = mv.read_csv_signal(path, m.time_column, m.value_column, "maneuver.file")
     inputs.append(_input_record("maneuver.file", path, m.file))
     values = values * m.scale * (math.pi / 180.0 if m.unit == "deg" else 1.0)
-    return mv.from_samples(t, times, values, m.t_start_s)
+    pilot = mv.from_samples(t, times, values, m.t_start_s)
+    if abs(pilot[0]) > 1e-12 * max(float(np.max(np.abs(pilot))), 1e-300):
+        shown = f"{pilot[0] / (math.pi / 180.0 if m.unit == 'deg' else 1.0) / m.scale:.6g} {m.unit} at t = 0"
+        raise _err(InputError, "maneuver.file", shown,
+                   "a pilot signal that starts at 0 (an increment on the trim: subtract the trim value)")
+    return pilot
 
 
 # =========================================================================== resolve
@@ -684,16 +760,40 @@ def _check_signals(study, outputs: Sequence[str]) -> tuple[list[str], list[str]]
     need = [s for s in list(study.metrics.loads) + list(study.metrics.delay_signals) if s not in record]
     engine = [s for s in record if s not in S.RUNNER_SIGNALS]
     for s in need + ["eta_z_law", "elevator", "elevator_rate"]:
-        if s not in engine:
+        if s not in engine and (s in outputs or s in ACTUATOR_SIGNALS):
             engine.append(s)
     return record, engine
 
 
-def check_time_step(study, mcs: list[ResolvedMassCase], ctrls: list[ResolvedController]) -> None:
-    """Check every loop (stable with no limit active, modes resolved by dt) and every shaper delay against dt.
+def _signals_of_the_model(study, outputs: Sequence[str]):
+    """The study with ``metrics.loads`` and ``metrics.delay_signals`` left at their defaults
+    narrowed to the signals the model has (a user's model may have fewer loads)."""
+    m = study.metrics
+    update = {}
+    for key in ("loads", "delay_signals"):
+        if key in m.model_fields_set:
+            continue
+        have = [s for s in getattr(m, key) if s in outputs]
+        if have != list(getattr(m, key)):
+            if key == "loads" and not have:
+                raise _err(InputError, "metrics.loads", "default (all six)",
+                           f"loads the model has: it has none of {', '.join(S.LOADS)} (outputs: {', '.join(outputs)})")
+            update[key] = have
+    if not update:
+        return study
+    return study.model_copy(update={"metrics": m.model_copy(update=update)})
 
-    Raises :class:`~dzvload.errors.SimulationError` located at the mass case, controller
-    or ``simulation.dt_s`` (exit code 2 from the CLI).
+
+def check_time_step(study, mcs: list[ResolvedMassCase], ctrls: list[ResolvedController],
+                    warns: Optional[list[str]] = None) -> None:
+    """Check every loop (stable with no limit active, modes resolved by dt); note coarse grids.
+
+    Raises :class:`~dzvload.errors.SimulationError` located at the mass case or
+    ``simulation.dt_s`` (exit code 2 from the CLI). A grid with fewer than
+    ``samples_per_delay`` samples in a shaper's shortest delay is no error: the engine
+    takes the shaped signal exactly between samples (:func:`engine_input`); only the
+    sampled feed-forward signal in the results shows the shaper's corners to within a step,
+    and a note says so in *warns*.
     """
     from dzvload.sim import check_loop
 
@@ -717,14 +817,23 @@ def check_time_step(study, mcs: list[ResolvedMassCase], ctrls: list[ResolvedCont
                 f"a time step <= {2 * math.pi / (max(light) * spp):.4g} s: {spp:g} samples per period of the fastest "
                 f"lightly damped mode ({max(light):.4g} rad/s, {mc.where})", dt,
             )
-    spd = study.simulation.samples_per_delay
+    if warns is not None:
+        warns.extend(coarse_delay_notes(study, ctrls))
+
+
+def coarse_delay_notes(study, ctrls: list[ResolvedController]) -> list[str]:
+    """One note per shaper whose shortest delay holds fewer than ``samples_per_delay`` samples."""
+    dt, spd = study.simulation.dt_s, study.simulation.samples_per_delay
+    notes = []
     for c in ctrls:
         d = min_delay(c.element) if c.element is not None else None
         if d is not None and dt > d / spd:
-            raise _err(
-                SimulationError, "simulation.dt_s", repr(dt),
-                f"a time step <= {d / spd:.4g} s: {spd:g} samples in the shortest delay ({d:.4g} s) of {c.where} ({c.label})", dt,
+            notes.append(
+                f"simulation.dt_s = {dt:g} s: fewer than {spd:g} samples in the shortest delay ({d:.4g} s) of "
+                f"{c.where} ({c.label}); the simulation is exact between samples, the sampled feed-forward "
+                f"signal shows its corners to within one step"
             )
+    return notes
 
 
 def resolve(study, base_dir: Path | str, *, check: bool = True) -> Resolved:
@@ -750,20 +859,21 @@ def resolve(study, base_dir: Path | str, *, check: bool = True) -> Resolved:
     """
     base_dir = Path(base_dir)
     inputs: list[dict[str, str]] = []
-    mcs = _mass_cases(study, base_dir, inputs)
+    warns: list[str] = []
+    mcs = _mass_cases(study, base_dir, inputs, warns)
     outputs = [str(o) for o in mcs[0].plant.outputs]
     for mc in mcs[1:]:
         other = [str(o) for o in mc.plant.outputs]
         missing = [o for o in outputs if o not in other]
         if missing:
             raise _err(ModelError, mc.where, f"no output {missing[0]!r}", f"the same outputs in every mass case ({mcs[0].where} has {', '.join(outputs)})")
+    study = _signals_of_the_model(study, outputs)
     record, engine = _check_signals(study, outputs)
-    warns: list[str] = []
     ctrls = build_controllers(study, warns)
     t = time_grid(study.simulation)
     pilot = pilot_signal(study, t, base_dir, inputs)
     if check:
-        check_time_step(study, mcs, ctrls)
+        check_time_step(study, mcs, ctrls, warns)
     else:
         for mc in mcs:
             mc.modes = _closed_loop_modes(mc.loop)
@@ -819,19 +929,56 @@ def feedforward_outputs(res: Resolved) -> dict[str, np.ndarray]:
     return out
 
 
+def engine_input(loop, element, t: np.ndarray, pilot: np.ndarray, shaped: Optional[dict] = None):
+    """The loop and reference the engine takes for one case, exact between samples.
+
+    ``element`` None (the reference case): the loop and the pilot samples (straight lines
+    between samples, the convention of the manoeuvre). A shaper: the loop and the shaped
+    signal as an exact piecewise polynomial (:meth:`dzvload.shapers.Shaper.exact`), whose
+    corners fall anywhere between samples. A filter: the loop with the filter ahead of its
+    controller (:meth:`dzvload.sim.ClosedLoop.with_prefilter`, stepped exactly with the
+    loop) and the pilot samples.
+
+    Parameters
+    ----------
+    loop : dzvload.sim.ClosedLoop
+    element : Shaper, Filter or None
+    t, pilot : ndarray, shape (N,)
+        Time grid [s] and pilot signal [rad or rad/s].
+    shaped : dict, optional
+        Memo of shaped signals by ``id(element)`` for one (t, pilot), kept by the caller.
+
+    Returns
+    -------
+    (ClosedLoop, reference)
+    """
+    if element is None:
+        return loop, pilot
+    if hasattr(element, "exact"):
+        if shaped is None:
+            return loop, element.exact(t, pilot)
+        got = shaped.get(id(element))
+        if got is None or got[0] is not element:
+            got = shaped[id(element)] = (element, element.exact(t, pilot))
+        return loop, got[1]
+    return loop.with_prefilter(element.num, element.den), pilot
+
+
 def simulate_cases(res: Resolved) -> RunOutput:
     """The case matrix (mass case x controller) in one batched :func:`dzvload.sim.simulate` call."""
     from dzvload.sim import simulate
 
     ff = feedforward_outputs(res)
     keys, loops, refs = [], [], []
+    shaped: dict = {}
     for mc in res.mass_cases:
         for c in res.controllers:
             keys.append((mc.id, c.label))
-            loops.append(mc.loop)
-            refs.append(ff[c.label])
+            loop, ref = engine_input(mc.loop, c.element, res.time, res.pilot, shaped)
+            loops.append(loop)
+            refs.append(ref)
     try:
-        sim = simulate(loops, res.time, np.vstack(refs), record=res.simulated, method=res.study.simulation.engine)
+        sim = simulate(loops, res.time, refs, record=res.simulated, method=res.study.simulation.engine)
     except DzvloadError as exc:
         raise _rewrap(exc, "simulation") from None
     signals: dict[tuple[str, str], dict[str, np.ndarray]] = {}

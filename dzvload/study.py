@@ -21,15 +21,15 @@ by :func:`dzvload.runner.resolve`, with the same message format.
 from __future__ import annotations
 
 import math
-import re
 import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
-from dzvload.errors import InputError
+from dzvload.errors import InputError, shown
 from dzvload.sweep.spec import SweepSpec
+from dzvload.yamlio import parse_yaml
 
 #: Standard plant output names (see docs/architecture.md, ``dzvload.models``).
 STANDARD_OUTPUTS = (
@@ -43,7 +43,26 @@ ACTUATOR_SIGNALS = ("elevator", "elevator_rate", "elevator_cmd")
 #: Signals added by the runner: the pilot's manoeuvre and the feed-forward element's output.
 RUNNER_SIGNALS = ("pilot", "feedforward")
 
-_LABEL_RE = re.compile(r"^[^/\n\r\t]+$")
+def name_problem(v: str) -> Optional[str]:
+    """Why *v* cannot name a file or a table row (labels and ids become both), or None.
+
+    Refused: empty, surrounding spaces, the path separators ``/`` and ``\\``, the names
+    ``.`` and ``..``, and any character that does not print (control characters such as
+    NUL or tab, line breaks, and the format characters of Unicode, e.g. the bidirectional
+    overrides that make a name read differently from what it is).
+    """
+    if not v:
+        return "a non-empty name"
+    if v.strip() != v:
+        return "a name without surrounding spaces"
+    if v in (".", ".."):
+        return "a name other than '.' and '..'"
+    if "/" in v or "\\" in v:
+        return "a name without '/' or '\\' (it becomes part of file names)"
+    bad = next((ch for ch in v if not ch.isprintable()), None)
+    if bad is not None:
+        return f"a name of printable characters (U+{ord(bad):04X} is not one)"
+    return None
 
 
 class _Model(BaseModel):
@@ -99,13 +118,19 @@ class SignalMap(_Model):
 class FileAircraft(_Model):
     """An aircraft given as continuous state-space models in .npz or .mat files.
 
-    Either one file per mass case (``mass_cases[i].plant.file``) or one file here with
-    one variable prefix per mass case (``mass_cases[i].plant.prefix``).
+    One file here (``aircraft.file``) holding one plant, or one plant per mass case under
+    a variable prefix each (``mc1_A``, ``mc1_B``, ...: without ``mass_cases`` every prefix
+    is a mass case, with them ``mass_cases[i].plant.prefix`` picks); or one file per mass
+    case (``mass_cases[i].plant.file``). A file whose signals already have the standard
+    names needs no ``signals`` map. SAS/CAS gains, 1 g loads and the fuel fraction stored
+    in a file's meta (``dzvload model build --sas``) are the mass case's defaults.
     """
 
     file: Optional[str] = Field(None, description="Model file shared by all mass cases (.npz or .mat, relative to the study file).")
     format: Literal["auto", "npz", "mat"] = Field("auto", description="File format; auto: from the file extension.")
-    signals: SignalMap = Field(description="Signal-name map of the file(s).")
+    signals: Optional[SignalMap] = Field(
+        None, description="Signal-name map of the file(s) (default: the file uses the standard names: input elevator, outputs alpha, q, ...)."
+    )
 
 
 def _aircraft_tag(v: Any) -> str:
@@ -128,7 +153,7 @@ class PlantRef(_Model):
 
     case: Optional[Union[int, str]] = Field(None, description="Built-in surrogate: id of its mass case (default: this mass case's id).")
     file: Optional[str] = Field(None, description="Model file of this mass case (.npz/.mat, relative to the study file).")
-    prefix: Optional[str] = Field(None, description="Variable-name prefix of this mass case inside a .mat file: 'mc4' reads mc4_A, mc4_B, mc4_C, mc4_D, mc4_inputs, mc4_outputs.")
+    prefix: Optional[str] = Field(None, description="Variable-name prefix of this mass case inside its file (plant.file, else aircraft.file; .npz or .mat): 'mc4' reads mc4_A, mc4_B, mc4_C, mc4_D, mc4_inputs, mc4_outputs.")
 
 
 class SasGains(_Model):
@@ -164,8 +189,9 @@ class MassCaseSpec(_Model):
     @classmethod
     def _id_ok(cls, v: Union[int, str]) -> Union[int, str]:
         s = str(v)
-        if not s or "/" in s or s.strip() != s:
-            raise ValueError("a non-empty id without '/' or surrounding spaces")
+        problem = name_problem(s)
+        if problem:
+            raise ValueError(problem)
         if s == "average":
             raise ValueError("'average' is reserved for the average over mass cases")
         return v
@@ -191,8 +217,9 @@ class _Element(_Model):
     @field_validator("label")
     @classmethod
     def _label_ok(cls, v: Optional[str]) -> Optional[str]:
-        if v is not None and (not _LABEL_RE.match(v) or v.strip() != v):
-            raise ValueError("a label without '/', tabs, newlines or surrounding spaces")
+        problem = None if v is None else name_problem(v)
+        if problem:
+            raise ValueError(problem)
         return v
 
 
@@ -289,17 +316,20 @@ class LoopSpec(_Model):
 
 
 class SurfaceActuator(_Model):
-    """First-order servo with rate and position limits.
+    """First-order servo with rate and position limits: a command limiter ahead of a rate-limited lag.
 
-    ``d(delta)/dt = clip((delta_cmd - delta) / tau, -rate, rate)``, then ``delta`` is
-    kept within ``[min, max]``. With ``tau_s = 0`` it is an ideal rate limiter followed
-    by saturation: the surface follows the command as fast as the rate limit allows.
+    ``d(delta)/dt = clip((clip(delta_cmd, min, max) - delta) / tau, -rate, rate)``: the
+    position limit acts on the command (the flight-control computer's command limiter,
+    the Simulink chain saturation -> 1/tau -> rate saturation -> integrator), so the
+    deflection approaches a limit as the lag does and never passes it. With ``tau_s = 0``
+    it is an ideal rate limiter followed by saturation: the surface follows the command
+    as fast as the rate limit allows (the paper's actuator, section 5).
     """
 
     tau_s: float = Field(0.0, ge=0.0, description="Servo time constant [s]; 0 = ideal rate limiter + saturation.")
-    rate_limit_deg_s: float = Field(30.0, gt=0.0, description="Rate limit [deg/s] (paper: 30).")
-    min_deg: float = Field(-30.0, description="Lower position limit [deg] (paper: -30).")
-    max_deg: float = Field(30.0, description="Upper position limit [deg] (paper: +30).")
+    rate_limit_deg_s: float = Field(30.0, gt=0.0, description="Rate limit of the deflection [deg/s] (paper: 30).")
+    min_deg: float = Field(-30.0, description="Lower position limit of the command and so of the deflection, incremental on the trim [deg] (paper: -30).")
+    max_deg: float = Field(30.0, description="Upper position limit of the command and so of the deflection, incremental on the trim [deg] (paper: +30).")
 
     @model_validator(mode="after")
     def _order(self) -> "SurfaceActuator":
@@ -383,11 +413,16 @@ class SimulationSpec(_Model):
     """Time grid and recorded signals."""
 
     duration_s: float = Field(gt=0.0, le=3600.0, description="Simulated time [s].")
-    dt_s: float = Field(gt=0.0, description="Time step [s] (checked against the fastest mode and the shortest shaper delay).")
+    dt_s: float = Field(gt=0.0, description=(
+        "Time step [s] (checked against the fastest mode; the simulation is exact between samples for any step, "
+        "shaper corners and filter dynamics included)."))
     samples_per_period: float = Field(
         10.0, ge=2.0, description="Minimum samples per period 2 pi / omega of the fastest lightly damped plant mode (zeta < 0.5) [-]."
     )
-    samples_per_delay: float = Field(2.0, ge=1.0, description="Minimum samples in the shortest positive delay of a shaper [-].")
+    samples_per_delay: float = Field(2.0, ge=1.0, description=(
+        "Samples in the shortest positive delay of a shaper below which validate and run note that the sampled "
+        "feed-forward signal shows the shaper's corners only to within a step (no error: the engine takes the "
+        "shaped signal exactly between samples) [-]."))
     record: Optional[list[str]] = Field(
         None,
         description="Signals to record (plant outputs, elevator, elevator_rate, elevator_cmd, pilot, feedforward); default: all.",
@@ -476,7 +511,9 @@ class Study(_Model):
     description: str = Field("", description="Free text.")
     aircraft: Aircraft = Field(description="Aircraft model: the built-in surrogate or model files.")
     mass_cases: Optional[list[MassCaseSpec]] = Field(
-        None, min_length=1, description="Mass cases to run (default with the surrogate: all of its cases)."
+        None, min_length=1, description=(
+            "Mass cases to run (default: every mass case of the built-in aircraft, or every plant of aircraft.file)."
+        )
     )
     controllers: list[Controller] = Field(min_length=1, description="Feed-forward controllers; exactly one of type none (the reference).")
     loop: LoopSpec = Field(default_factory=LoopSpec, description="Feedback loop (Fig. 6b); 'sas' or 'cas' is short for {type: ...}.")
@@ -525,17 +562,19 @@ class Study(_Model):
     @model_validator(mode="after")
     def _cross(self) -> "Study":
         if isinstance(self.aircraft, FileAircraft):
-            if self.mass_cases is None:
-                raise _Located(["mass_cases"], None, "required when the aircraft is given by files")
-            for i, m in enumerate(self.mass_cases):
+            shared = self.aircraft.file is not None
+            if self.mass_cases is None and not shared:
+                raise _Located(["mass_cases"], None, "required without aircraft.file (one model file per mass case)")
+            for i, m in enumerate(self.mass_cases or []):
                 p = m.plant
-                if p is None or (p.file is None and (p.prefix is None or self.aircraft.file is None)):
+                if not shared and (p is None or p.file is None):
                     raise _Located(
                         ["mass_cases", i, "plant"], None if p is None else p.model_dump(exclude_none=True),
-                        "a plant file, or a prefix into aircraft.file",
+                        "a plant file (or give aircraft.file: its plant, or a prefix into it)",
                     )
-                if p.case is not None:
+                if p is not None and p.case is not None:
                     raise _Located(["mass_cases", i, "plant", "case"], p.case, "only with the built-in aircraft")
+
         else:
             for i, m in enumerate(self.mass_cases or []):
                 if m.plant is not None and (m.plant.file is not None or m.plant.prefix is not None):
@@ -582,51 +621,8 @@ class _Located(ValueError):
 # --------------------------------------------------------------------------- loading
 
 
-def _yaml_loader(source: str):
-    import yaml
-
-    class Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml's parser when built with it
-        """SafeLoader that rejects duplicate keys and reads 1e-3 as a float (YAML 1.2)."""
-
-    def construct_mapping(loader, node, deep=False):
-        loader.flatten_mapping(node)
-        out = {}
-        for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=deep)
-            if key in out:
-                mark = key_node.start_mark
-                raise InputError(
-                    "study", key, "",
-                    message=f"{source} line {mark.line + 1}: {key!r} - each key once per mapping (duplicate key)",
-                )
-            out[key] = loader.construct_object(value_node, deep=deep)
-        return out
-
-    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
-    Loader.add_implicit_resolver(
-        "tag:yaml.org,2002:float",
-        re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-        list("-+0123456789"),
-    )
-    return Loader
-
-
-def parse_yaml(text: str, source: str = "study") -> Any:
-    """Parse YAML text; syntax errors become one-line :class:`InputError` with the line number."""
-    import yaml
-
-    try:
-        return yaml.load(text, Loader=_yaml_loader(source))  # noqa: S506 - SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{source} line {mark.line + 1}, column {mark.column + 1}" if mark is not None else source
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(where, None, "", message=f"{where}: YAML syntax error - {problem}") from None
-
-
 def _short(value: Any, n: int = 60) -> str:
-    s = repr(value)
-    return s if len(s) <= n else s[: n - 3] + "..."
+    return shown(value, n)
 
 
 def _unwrap(ann: Any) -> Any:
@@ -725,9 +721,28 @@ def _allowed_from_msg(err: dict) -> str:
     return msg[:1].lower() + msg[1:]
 
 
+_SCALAR_TAGS = {"bool": (bool,), "float": (int, float), "int": (int,), "str": (str,)}
+
+
+def _first_error(errors: list[dict]) -> dict:
+    """The error to report. A value that fails every branch of a union of scalars (``bool |
+    float | str``) gives one error per branch: report the branch of the value's own type
+    (``q: inf`` fails as a number, not as a boolean), without the branch name in the path."""
+    err = errors[0]
+    loc = tuple(err["loc"])
+    if not loc or loc[-1] not in _SCALAR_TAGS:
+        return err
+    value = err.get("input")
+    siblings = [e for e in errors if tuple(e["loc"])[:-1] == loc[:-1] and tuple(e["loc"])[-1] in _SCALAR_TAGS]
+    own = [e for e in siblings if isinstance(value, _SCALAR_TAGS[tuple(e["loc"])[-1]])
+           and not (isinstance(value, bool) and tuple(e["loc"])[-1] != "bool")]
+    chosen = own[0] if own else err
+    return dict(chosen, loc=loc[:-1])
+
+
 def error_from_validation(exc: ValidationError, data: Any) -> InputError:
     """Turn the first error of a pydantic ValidationError into a one-line InputError."""
-    err = exc.errors(include_url=False)[0]
+    err = _first_error(exc.errors(include_url=False))
     loc = tuple(err["loc"])
     ctx = err.get("ctx") or {}
     orig = ctx.get("error")

@@ -20,9 +20,21 @@ def run_subset(study, mass_cases=("4",), controllers=("none", "DZV")):
 
 
 def reference_errors(res, out, label, t_end=8.0, signals=SIGNALS):
-    """``{signal: max |y - y_ref| / max |y_ref|}`` over ``[0, t_end]`` for the first mass case."""
+    """``{signal: max |y - y_ref| / max |y_ref|}`` over ``[0, t_end]`` for the first mass case.
+
+    The reference integration gets the feed-forward element exactly: a shaper's output as
+    its piecewise polynomial (restarting at each of its kinks), a filter integrated
+    alongside the loop, the pilot itself for the reference case.
+    """
     mc = res.mass_cases[0]
     sig = out.signals[(mc.id, label)]
     n = int(round(t_end / (res.time[1] - res.time[0]))) + 1
-    ref = reference_simulate(mc.loop, res.time[:n], sig["feedforward"][:n], record=list(signals))
+    t, u = res.time[:n], res.pilot[:n]
+    el = next(c.element for c in res.controllers if c.label == label)
+    if el is None:
+        ref = reference_simulate(mc.loop, t, u, record=list(signals))
+    elif hasattr(el, "exact"):
+        ref = reference_simulate(mc.loop, t, el.exact(t, u), record=list(signals))
+    else:
+        ref = reference_simulate(mc.loop, t, u, record=list(signals), prefilter=(el.num, el.den))
     return {name: float(np.max(np.abs(sig[name][:n] - ref[name])) / np.max(np.abs(ref[name]))) for name in signals}

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -85,8 +86,6 @@ CASES = [
     ("unknown-role-label", {"report": {"roles": {"bessel": ["Besel"]}}}, "report.roles.bessel[0]: 'Besel' - a controller label"),
     ("dt-not-dividing", {"simulation.dt_s": 0.003}, "must be a whole number of steps"),
     ("dt-too-coarse-mode", {"simulation.dt_s": 0.1}, "simulation.dt_s: 0.1 - a time step <="),
-    ("dt-too-coarse-delay", {"controllers.3": {"type": "shaper_impulses", "label": "x", "amplitudes": [0.5, 0.5], "times": [0.0, 0.006]}},
-     "simulation.dt_s: 0.005 - a time step <= 0.003 s: 2 samples in the shortest delay"),
     ("unstable-loop", {"mass_cases.0.sas": {"k_alpha": -30.0, "k_q": 0.0}}, "mass_cases[0]: closed loop (sas) unstable"),
     ("actuator-limit-sign", {"actuator": {"elevator": {"min_deg": 5.0}}}, "actuator.elevator.min_deg: 5.0 - an incremental limit below 0 deg"),
     ("rate-limit-zero", {"actuator": {"elevator": {"rate_limit_deg_s": 0}}}, "actuator.elevator.rate_limit_deg_s: 0 - input should be greater than 0"),
@@ -137,6 +136,29 @@ def test_bad_study_exit_2_one_line_nothing_written(tmp_path, capsys, name, spec,
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
+def test_a_delay_shorter_than_the_step_is_a_note_and_runs_exactly(tmp_path, capsys):
+    """A 6 ms impulse spacing on a 5 ms grid: no error (the engine takes the shaped signal
+    exactly between samples), a one-line note; the loads equal those of a 1 ms grid."""
+    from dzvload import runner
+
+    spec = {"controllers.3": {"type": "shaper_impulses", "label": "x", "amplitudes": [0.5, 0.5], "times": [0.0, 0.006]}}
+    study = _write(tmp_path, spec)
+    code, _, stderr = _run(["validate", str(study)], capsys)
+    assert code == 0, stderr
+    notes = [ln for ln in stderr.splitlines() if "shortest delay" in ln]
+    assert len(notes) == 1 and notes[0].startswith("warning: simulation.dt_s = 0.005 s"), stderr
+    out = {}
+    for dt in (0.005, 0.001):
+        d = yaml.safe_load(study.read_text())
+        d["simulation"]["dt_s"] = dt
+        study.write_text(yaml.safe_dump(d, sort_keys=False))
+        res, _ = runner.load_and_resolve(study)
+        out[dt] = runner.simulate_cases(res)
+    key = next(k for k in out[0.005].signals if k[1] == "x")
+    coarse, fine = out[0.005].signals[key]["Fz"], out[0.001].signals[key]["Fz"][::5]
+    assert np.max(np.abs(coarse - fine)) <= 1e-8 * np.max(np.abs(fine))
+
+
 def test_validate_reports_the_same_error(tmp_path, capsys):
     study = _write(tmp_path, {"controllers.1.zeta": 1.5})
     code, _, err = _run(["validate", str(study)], capsys)
@@ -158,7 +180,8 @@ def test_output_is_a_foreign_directory(tmp_path, capsys):
     target.mkdir()
     (target / "thesis.tex").write_text("keep me")
     code, _, err = _run(["run", str(study), "--output", str(target), "--quiet", "--no-plots"], capsys)
-    assert code == 2 and "non-empty directory without manifest.json" in err
+    assert code == 2 and "is a non-empty directory that is no dzvload result ('thesis.tex') - " in err
+    assert "(--force replaces it)" in err
     assert (target / "thesis.tex").read_text() == "keep me"
 
 

@@ -187,3 +187,20 @@ def test_defective_loop_falls_back_to_the_dense_realisation():
     ref = reference_simulate(loop, t, r, record=["Fz", "elevator"])
     for name in ("Fz", "elevator"):
         assert np.abs(res.signals[name][0] - ref[name]).max() <= 1e-4 * np.abs(ref[name]).max()
+
+
+def test_the_deflection_never_leaves_its_limits_even_in_a_departure():
+    """A statically unstable aircraft held in position saturation departs (its states grow
+    by orders of magnitude); the recorded deflection still stays within the limits exactly,
+    on both realisations (rounding in the growing modal coordinates once carried it 8e-6 rad
+    past -30 deg)."""
+    plant = make_large_plant(n_modes=13, n_lag=4, m_alpha=4.0, seed=2)
+    act = Actuator.paper_elevator(0.05)
+    loop = ClosedLoop(plant, sas(1.0, 0.3), act)
+    t = _grid(20.0, 1e-3)
+    ref = np.radians(60.0) * np.interp(t, [0.0, 1.0, 1.1, 3.1, 3.3, 5.3, 5.4, 100.0], [0, 0, -1, -1, 1, 1, 0, 0])
+    for method in ("modal", "dense"):
+        res = simulate([loop], t, ref[None], method=method)
+        assert np.abs(res.signals["q"]).max() > 1e3  # departed
+        d = res.signals["elevator"]
+        assert d.min() >= act.pos_min and d.max() <= act.pos_max, method

@@ -50,13 +50,13 @@ def test_case_matrix_in_one_simulate_call(tmp_path, monkeypatch):
     real = sim.simulate
 
     def counting(loops, t, ref, record=None, method="auto"):
-        calls.append((len(loops), np.asarray(ref).shape))
+        calls.append((len(loops), len(ref)))
         return real(loops, t, ref, record=record, method=method)
 
     monkeypatch.setattr(sim, "simulate", counting)
     res, _ = runner.load_and_resolve(_write(tmp_path, STUDY))
     out = runner.simulate_cases(res)
-    assert calls == [(6, (6, res.time.size))]  # 2 mass cases x 3 controllers, ONE call
+    assert calls == [(6, 6)]  # 2 mass cases x 3 controllers, ONE call
     assert set(out.signals) == {(m, c) for m in ("4", "7") for c in ("none", "DZV", "Butterworth")}
 
 
@@ -71,9 +71,13 @@ def test_feedforward_is_exact_apply_of_pilot(small):
 
 
 def test_linear_response_matches_lsim(small):
-    """Second method: with no actuator limit active, the loop is LTI; scipy's lsim of the
-    unlimited loop driven by the feed-forward output (linear interpolation between samples,
-    as the engine assumes) must give the same loads."""
+    """Second method: with no actuator limit active, the loop is LTI, and scipy's lsim gives
+    its response. none: the pilot (straight lines between samples, exact in lsim's
+    first-order hold); Butterworth: the filter in series with the loop (python-control's
+    series connection) driven by the pilot; DZV: the exact shaped signal on a grid 40 times
+    finer (the hold's error falls like the step squared). The engine takes every
+    feed-forward element exactly between its own samples, so all three agree."""
+    import control
     from scipy.signal import lsim
 
     res, out, rows, _ = small
@@ -82,9 +86,17 @@ def test_linear_response_matches_lsim(small):
     mc = res.mass_cases[0]
     F, G, C, D = mc.loop.linear_matrices()
     outs = list(mc.plant.outputs)
-    for ctrl in ("none", "DZV", "Butterworth"):
-        r = out.signals[(mc.id, ctrl)]["feedforward"]
-        _, y, _ = lsim((F, G, C, D), r, res.time, interp=True)
+    t, u = res.time, res.pilot
+    els = {c.label: c.element for c in res.controllers}
+    fine = np.linspace(t[0], t[-1], 40 * (t.size - 1) + 1)
+    bw = els["Butterworth"]
+    series = control.series(control.tf(list(bw.num), list(bw.den)), control.ss(F, G, C, D))
+    second = {
+        "none": lsim((F, G, C, D), u, t, interp=True)[1],
+        "Butterworth": lsim((series.A, series.B, series.C, series.D), u, t, interp=True)[1],
+        "DZV": lsim((F, G, C, D), els["DZV"].apply(fine, np.interp(fine, t, u)), fine, interp=True)[1][::40],
+    }
+    for ctrl, y in second.items():
         for name in ("Mx", "Fz", "q", "eta_z_law"):
             got = out.signals[(mc.id, ctrl)][name]
             ref = y[:, outs.index(name)]
@@ -266,13 +278,22 @@ def test_failed_write_leaves_nothing(small, tmp_path, monkeypatch):
 
 
 def test_existing_result_is_replaced(small, tmp_path):
+    """An earlier run result is replaced whole; one holding a file dzvload did not write is
+    refused (the file is kept) unless forced."""
+    from dzvload.errors import InputError
     from dzvload.report.results import write_results
 
     res, out, rows, path = small
     target = tmp_path / "r"
     write_results(res, out, rows, target, path, "", plots=False)
-    (target / "stale.txt").write_text("old")
+    (target / "metrics.csv").write_text("edited")  # a file of the result, changed
     write_results(res, out, rows, target, path, "", plots=False)
+    assert (target / "metrics.csv").read_text() != "edited"
+    (target / "stale.txt").write_text("old")
+    with pytest.raises(InputError, match="files dzvload did not write: 'stale.txt'"):
+        write_results(res, out, rows, target, path, "", plots=False)
+    assert (target / "stale.txt").read_text() == "old"
+    write_results(res, out, rows, target, path, "", plots=False, force=True)
     assert not (target / "stale.txt").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
 

@@ -157,7 +157,9 @@ def test_unknown_elevator_name(surrogate, tmp_path, capsys):
          "aircraft.signals.elevator: 'delta_e' - an input of mc.npz: de")
 
 
-def test_no_eta_z_law_possible(surrogate, tmp_path, capsys):
+def test_no_eta_z_law_possible_is_a_warning(surrogate, tmp_path, capsys):
+    """A model without the accelerations of Eq. 17 runs (nothing in the study needs the eta_z
+    law); one warning line says which figures are left out."""
     from dzvload.models.io import write_npz
 
     c = surrogate[0]["4"]
@@ -166,8 +168,15 @@ def test_no_eta_z_law_possible(surrogate, tmp_path, capsys):
     write_npz(pl, tmp_path / "mc.npz")
     sig = _signals()
     del sig["outputs"]["nz_tip_right"]
-    _bad(tmp_path, capsys, _study({"signals": sig}, [_mass_case(c, file="mc.npz")]),
-         "aircraft.signals.outputs: ")
+    p = tmp_path / "study.yaml"
+    p.write_text(yaml.safe_dump(_study({"signals": sig}, [_mass_case(c, file="mc.npz")]), sort_keys=False))
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(p), "--output", str(tmp_path / "out"), "--no-plots"])
+    err = capsys.readouterr().err
+    assert info.value.code == 0, err
+    warns = [ln for ln in err.splitlines() if ln.startswith("warning: ")]
+    assert warns == ["warning: aircraft: no eta_z_law output and no nz_tip_right to form it (Eq. 17): "
+                     "the eta_z-law figures are left out"]
 
 
 def test_missing_gains_for_files(surrogate, tmp_path, capsys):
@@ -192,10 +201,83 @@ def test_mat_unknown_prefix(surrogate, tmp_path, capsys):
          "mass_cases[0].plant.prefix: bwb.mat:mc5_A = 'mc5' - a prefix present in the file: mc4")
 
 
-def test_prefix_with_npz(surrogate, tmp_path, capsys):
+def test_npz_unknown_prefix(surrogate, tmp_path, capsys):
+    c = surrogate[0]["4"]
+    _write_prefixed_npz(tmp_path / "bwb.npz", {"mc4": _user_plant(c.plant)})
+    _bad(tmp_path, capsys, _study({"file": "bwb.npz", "signals": _signals()}, [_mass_case(c, prefix="mc5")]),
+         "mass_cases[0].plant.prefix: bwb.npz:mc5_A = 'mc5' - a prefix present in the file: mc4")
+
+
+def test_a_prefix_is_needed_when_the_file_has_several_plants(surrogate, tmp_path, capsys):
+    c = surrogate[0]["4"]
+    _write_prefixed_npz(tmp_path / "bwb.npz", {"mc4": _user_plant(c.plant), "mc7": _user_plant(c.plant)})
+    _bad(tmp_path, capsys, _study({"file": "bwb.npz", "signals": _signals()}, [_mass_case(c)]),
+         "mass_cases[0].plant.prefix: missing - the mass case's prefix in bwb.npz: mc4, mc7")
+
+
+def test_a_file_without_standard_names_needs_a_map(surrogate, tmp_path, capsys):
     from dzvload.models.io import write_npz
 
     c = surrogate[0]["4"]
     write_npz(_user_plant(c.plant), tmp_path / "mc.npz")
-    _bad(tmp_path, capsys, _study({"file": "mc.npz", "signals": _signals()}, [_mass_case(c, prefix="mc4")]),
-         "mass_cases[0].plant.prefix: 'mc4' - no prefix with .npz files")
+    st = {"aircraft": {"file": "mc.npz"}, "controllers": CONTROLLERS, "maneuver": MANEUVER, "simulation": SIM}
+    _bad(tmp_path, capsys, st, "aircraft.signals: missing - a signal map: mc.npz has no input named 'elevator' (inputs: de)")
+    pl = _user_plant(c.plant).rename({"de": "elevator"})
+    write_npz(pl, tmp_path / "mc.npz")
+    _bad(tmp_path, capsys, st, "aircraft.signals: missing - a signal map: no output of mc.npz has a standard name (AoA,")
+
+
+def _write_prefixed_npz(path, plants):
+    """Several plants in one .npz, one variable prefix each (mc4_A, mc4_B, ...)."""
+    arrays = {}
+    for pre, pl in plants.items():
+        arrays.update({f"{pre}_A": pl.A, f"{pre}_B": pl.B, f"{pre}_C": pl.C, f"{pre}_D": pl.D,
+                       f"{pre}_inputs": np.array(pl.inputs), f"{pre}_outputs": np.array(pl.outputs)})
+    np.savez(path, **arrays)
+
+
+def test_a_standard_names_npz_runs_with_no_map_and_no_mass_cases(surrogate, tmp_path):
+    """The README's own-model path: one plant with the standard names, written with np.savez;
+    the study names the file and nothing else about the aircraft (one mass case, id 1; SAS
+    gains, 1 g loads and fuel fraction from the file's meta). Same loads as the built-in route."""
+    cases, out_b, _ = surrogate
+    c = cases["4"]
+    pl = c.plant.select(outputs=[o for o in c.plant.outputs if o in USER_NAMES])  # standard names, no eta_z_law
+    meta = {"sas_gains": dict(c.sas_gains), "static_loads": dict(c.static_loads), "fuel_fraction": c.fuel_fraction}
+    import json
+
+    np.savez(tmp_path / "aircraft.npz", A=pl.A, B=pl.B, C=pl.C, D=pl.D, inputs=np.array(pl.inputs),
+             outputs=np.array(pl.outputs), meta_json=np.array([json.dumps(meta)]))
+    st = {"aircraft": {"file": "aircraft.npz"}, "controllers": CONTROLLERS, "maneuver": MANEUVER, "simulation": SIM}
+    p = tmp_path / "own.yaml"
+    p.write_text(yaml.safe_dump(st, sort_keys=False))
+    res, _ = runner.load_and_resolve(p)
+    assert [mc.id for mc in res.mass_cases] == ["1"] and "eta_z_law" in res.mass_cases[0].plant.outputs
+    assert res.mass_cases[0].static_loads == pytest.approx(dict(c.static_loads))
+    out, _ = runner.run(res)
+    for sig in ("Mx", "Fz", "eta_z_law"):
+        ref = out_b.signals[("4", "DZV")][sig]
+        np.testing.assert_allclose(out.signals[("1", "DZV")][sig], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+
+
+def test_a_multi_case_npz_runs_every_prefix(surrogate, tmp_path):
+    """One .npz with a prefix per mass case, like a .mat: without mass_cases every prefix is
+    a mass case (id = prefix); the signal map may name signals by 0-based index."""
+    cases, out_b, _ = surrogate
+    _write_prefixed_npz(tmp_path / "bwb.npz", {f"mc{k}": _user_plant(c.plant) for k, c in cases.items()})
+    user = _user_plant(cases["4"].plant)
+    sig = {"elevator": "0", "outputs": {std: str(list(user.outputs).index(name)) for std, name in USER_NAMES.items()}}
+    mcs = [dict(_mass_case(c, prefix=f"mc{k}"), id=f"mc{k}") for k, c in cases.items()]
+    st = _study({"file": "bwb.npz", "signals": sig}, mcs)
+    p = tmp_path / "multi.yaml"
+    p.write_text(yaml.safe_dump(st, sort_keys=False))
+    res, _ = runner.load_and_resolve(p)
+    assert [mc.id for mc in res.mass_cases] == ["mc4", "mc7"]
+    out, _ = runner.run(res)
+    ref = out_b.signals[("7", "DZV")]["My"]
+    np.testing.assert_allclose(out.signals[("mc7", "DZV")]["My"], ref, atol=1e-9 * np.abs(ref).max())
+    # no mass_cases: the file's prefixes are the mass cases (gains must then come from the file or fail)
+    del st["mass_cases"]
+    p.write_text(yaml.safe_dump(st, sort_keys=False))
+    with pytest.raises(runner.InputError, match=r"^mass_cases: missing - mass cases with SAS gains: plant 'mc4' of aircraft.file"):
+        runner.load_and_resolve(p)

@@ -4,7 +4,8 @@
 into its 30 deg/s rate limit. The whole runner path (surrogate plant, SAS loop, exact
 feed-forward, batched engine) is compared with :func:`dzvload.sim.reference.reference_simulate`
 (solve_ivp, Radau, the tau -> 0 limit) on mass case 4 for the SAS-only aircraft and the
-DZV shaper: every load and the elevator agree to 1e-4 of their peaks (issue 3's contract).
+DZV shaper (the oracle given the shaped signal exactly): every load and the elevator agree to
+1e-5 of their peaks (measured 3-5e-7, the oracle's tau -> 0 limit).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def test_rate_limited_study_matches_fine_step_reference(run4, label):
     rate = np.abs(out.signals[(res.mass_cases[0].id, label)]["elevator_rate"])
     assert np.mean(rate > 0.999 * np.deg2rad(30.0)) > 0.01  # the rate limit is active
     for name, err in reference_errors(res, out, label).items():
-        assert err < 1e-4, (name, err)
+        assert err < 1e-5, (name, err)
 
 
 def test_engine_choice_in_the_study_gives_the_same_loads():

@@ -5,7 +5,8 @@
   by frequency response (the state basis is not compared) and by its 1 g loads.
 * Mass case 4 of ``studies/bwb_fem_pushpull.yaml`` (SAS only and DZV) through the whole
   runner path is compared with :func:`dzvload.sim.reference.reference_simulate`
-  (solve_ivp, the tau -> 0 limit): loads and elevator within 1e-4 of their peaks.
+  (solve_ivp, the tau -> 0 limit, given the shaped signal exactly): loads and elevator within
+  1e-5 of their peaks (measured 2-3e-6, the oracle's tau -> 0 limit).
 * The closed-loop mode that the DZV shaper (5.94 rad/s, zeta 0.1) is designed for is
   present in mass case 4 of the chain (laws + eigenvalues, not the shaper's own code).
 * ``aircraft: {builtin: bwb_fem}`` is the same as naming the shipped files with the gains and
@@ -72,7 +73,7 @@ def run4():
 def test_bwb_fem_study_matches_fine_step_reference(run4, label):
     res, out = run4
     for name, err in reference_errors(res, out, label).items():
-        assert err < 1e-4, (name, err)
+        assert err < 1e-5, (name, err)
 
 
 def test_dzv_peak_reduction_on_mass_case_4(run4):

@@ -287,17 +287,14 @@ def default_config_path() -> Path:
 
 def load(path: str | Path | None = None) -> AircraftFem:
     """Read and validate an aircraft FE YAML (default: the packaged BWB)."""
-    import yaml
-
     p = default_config_path() if path is None else Path(path)
     try:
         text = p.read_text()
     except OSError as exc:
         raise InputError("--config", str(p), f"cannot read: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(str(p), None, f"not valid YAML ({str(exc).splitlines()[0]})") from None
+    from dzvload.yamlio import parse_yaml
+
+    data = parse_yaml(text, str(p))
     if not isinstance(data, dict):
         raise InputError(str(p), None, "expected a mapping at the top level")
     return parse(data, str(p), p.resolve().parent)

@@ -36,6 +36,7 @@ def run_study(
     atol: float = 1e-9,
     quiet: bool = False,
     plots: bool = True,
+    force: bool = False,
 ) -> int:
     """Run a study and write its results directory; returns the exit code (0 or 1).
 
@@ -46,14 +47,14 @@ def run_study(
     """
     import time
 
+    from dzvload import outputs
     from dzvload.errors import InputError
-    from dzvload.report.writer import check_output_dir
 
     if not rtol >= 0 or not atol >= 0:
         raise InputError("--rtol/--atol", (rtol, atol), "", message=f"--rtol/--atol: {rtol}, {atol} - tolerances >= 0")
     path = Path(study)
     target = _output_dir(path, output)
-    check_output_dir(target)
+    outputs.check(target, "run", force)  # before computing anything
     old = None
     if baseline is not None:
         from dzvload.report.baseline import read_results_metrics
@@ -89,7 +90,7 @@ def run_study(
         timings["metrics"] = time.perf_counter() - t0
         if progress is not None:
             progress.update(task, advance=1, description="write")
-        write_results(res, out, rows, target, path, text, plots=plots, timings=timings)
+        write_results(res, out, rows, target, path, text, plots=plots, timings=timings, force=force)
         if progress is not None:
             progress.update(task, advance=1)
     finally:
@@ -123,9 +124,10 @@ def register(app: typer.Typer) -> None:
         atol: float = typer.Option(1e-9, "--atol", help="Absolute tolerance of the baseline comparison (unit of each metric)."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary line."),
         no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw figures."),
+        force: bool = typer.Option(False, "--force", help="Replace an output directory that is not an earlier run result (its whole content)."),
     ) -> None:
         """Run a study: one batched simulation of mass cases x controllers, metrics, tables, report."""
-        code = run_study(study, output, baseline, rtol, atol, quiet, plots=not no_plots)
+        code = run_study(study, output, baseline, rtol, atol, quiet, plots=not no_plots, force=force)
         if code:
             raise typer.Exit(code)
 

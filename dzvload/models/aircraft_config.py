@@ -15,7 +15,7 @@ from typing import Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from dzvload.errors import ModelError
+from dzvload.errors import DzvloadError, ModelError
 
 
 class _Spec(BaseModel):
@@ -287,7 +287,6 @@ def load_aircraft_config(path: str | Path | None = None) -> AircraftConfig:
     ModelError
         Missing/unreadable file, YAML syntax error, or invalid content (with its YAML path).
     """
-    import yaml
 
     if path is None:
         from importlib.resources import files
@@ -301,12 +300,12 @@ def load_aircraft_config(path: str | Path | None = None) -> AircraftConfig:
             text = p.read_text(encoding="utf-8")
         except OSError as exc:
             raise ModelError("--aircraft", str(p), f"a readable YAML file ({exc.strerror})") from None
+    from dzvload.yamlio import parse_yaml
+
     try:
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # noqa: S506 - safe loader
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" line {mark.line + 1}" if mark is not None else ""
-        raise ModelError(source, f"YAML syntax error{at}", "valid YAML") from None
+        data = parse_yaml(text, source)
+    except DzvloadError as exc:
+        raise ModelError(exc.where, exc.value, exc.allowed, message=exc.message) from None
     if not isinstance(data, dict):
         raise ModelError(source, type(data).__name__, "a YAML mapping at the top level")
     return parse_aircraft_config(data, source)

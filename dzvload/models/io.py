@@ -9,8 +9,10 @@ File contents (same variable names in both formats)
 ``states`` (optional)
     State names; ``x1 .. xn`` if absent.
 
-A ``.mat`` file holds either one plant (variables ``A``, ``B``...) or several mass
-cases side by side under a prefix each (``mc1_A``, ``mc1_B``, ..., ``mc2_A``...).
+A file (``.npz`` or ``.mat``) holds either one plant (variables ``A``, ``B``...) or
+several mass cases side by side under a prefix each (``mc1_A``, ``mc1_B``, ...,
+``mc2_A``...); an ``.npz`` written by dzvload also holds ``meta_json`` (or
+``<prefix>_meta_json``): the plant's meta (SAS gains, 1 g loads, fuel fraction ...).
 
 A signal map ``{user_name: standard_name}`` renames inputs and outputs on reading so
 that a user's model speaks dzvload's standard names (``elevator``, ``nz_cg``, ``Mx``...).
@@ -27,7 +29,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from dzvload.errors import ModelError
+from dzvload.errors import ModelError, shown
 from dzvload.models.statespace import Plant
 
 MATRICES = ("A", "B", "C", "D")
@@ -93,7 +95,32 @@ def _plant_from_vars(get, where: str, name: str, signal_map: Mapping[str, str] |
     return plant
 
 
-def read_npz(path: str | Path, signal_map: Mapping[str, str] | None = None, name: str | None = None) -> Plant:
+def _load_npz(p: Path) -> dict[str, Any]:
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except Exception as exc:  # a damaged file fails in many ways inside numpy and zipfile
+        raise ModelError(str(p), type(exc).__name__, f"a readable .npz file ({shown(str(exc), 80)})") from None
+
+
+def _natural(s: str):
+    import re
+
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
+
+
+def _prefixes(names) -> list[str]:
+    """``p`` for every ``p_A`` variable name, sorted naturally (``mc2`` before ``mc10``)."""
+    return sorted((k[:-2] for k in names if k.endswith("_A") and len(k) > 2), key=_natural)
+
+
+def npz_prefixes(path: str | Path) -> list[str]:
+    """Mass-case prefixes in a ``.npz`` file: ``p`` for every ``p_A`` array."""
+    return _prefixes(_load_npz(Path(path)))
+
+
+def read_npz(path: str | Path, signal_map: Mapping[str, str] | None = None, name: str | None = None,
+             prefix: str | None = None) -> Plant:
     """Read a plant from a ``.npz`` file.
 
     Parameters
@@ -103,28 +130,33 @@ def read_npz(path: str | Path, signal_map: Mapping[str, str] | None = None, name
         ``{name_in_file: standard_name}`` for inputs and outputs.
     name : str, optional
         Plant name (default: the name stored in the file, else the file stem).
+    prefix : str, optional
+        Variable prefix of the mass case (``"mc1"`` reads ``mc1_A``, ``mc1_B``...);
+        ``None`` reads ``A``, ``B``...
 
     Raises
     ------
     ModelError
-        Unreadable file, missing variable, wrong shape, non-finite entry, bad names.
+        Unreadable file, missing variable or prefix, wrong shape, non-finite entry, bad names.
     """
     p = Path(path)
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            files = {k: data[k] for k in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise ModelError(str(p), type(exc).__name__, f"a readable .npz file ({exc})") from None
-    stored = files.get("name")
-    label = name or (str(np.asarray(stored).reshape(-1)[0]) if stored is not None else p.stem)
-    plant = _plant_from_vars(files.get, str(p), label, signal_map)
-    if "meta_json" in files:
+    files = _load_npz(p)
+    pre = f"{prefix}_" if prefix else ""
+    if prefix and f"{pre}A" not in files:
+        found = _prefixes(files)
+        raise ModelError(f"{p}:{pre}A", prefix, "a prefix present in the file: " + (", ".join(found) or "none"))
+    stored = files.get(pre + "name")
+    label = name or (str(np.asarray(stored).reshape(-1)[0]) if stored is not None else
+                     (f"{p.stem}:{prefix}" if prefix else p.stem))
+    where = f"{p}:{prefix}" if prefix else str(p)
+    plant = _plant_from_vars(lambda k: files.get(pre + k), where, label, signal_map)
+    if pre + "meta_json" in files:
         try:
-            meta = json.loads(str(np.asarray(files["meta_json"]).reshape(-1)[0]))
+            meta = json.loads(str(np.asarray(files[pre + "meta_json"]).reshape(-1)[0]))
         except ValueError:
-            raise ModelError(f"{p}:meta_json", "text", "valid JSON") from None
+            raise ModelError(f"{p}:{pre}meta_json", "text", "valid JSON") from None
         plant = Plant(A=plant.A, B=plant.B, C=plant.C, D=plant.D, inputs=plant.inputs, outputs=plant.outputs,
-                      states=plant.states, name=plant.name, meta=dict(meta, source=str(p)))
+                      states=plant.states, name=plant.name, meta=dict(meta, source=where))
     return plant
 
 
@@ -179,22 +211,14 @@ def _loadmat(p: Path) -> dict[str, Any]:
         data = scipy.io.loadmat(p, squeeze_me=False, chars_as_strings=True)
     except NotImplementedError:
         raise ModelError(str(p), "MATLAB v7.3 (HDF5)", "a .mat file saved with -v7 or older (save(..., '-v7'))") from None
-    except (OSError, ValueError, TypeError) as exc:
-        raise ModelError(str(p), type(exc).__name__, f"a readable .mat file ({exc})") from None
+    except Exception as exc:  # a damaged file fails in many ways inside scipy.io (IndexError, ...)
+        raise ModelError(str(p), type(exc).__name__, f"a readable .mat file ({shown(str(exc), 80)})") from None
     return {k: v for k, v in data.items() if not k.startswith("__")}
 
 
 def mat_prefixes(path: str | Path) -> list[str]:
     """Mass-case prefixes in a ``.mat`` file: ``p`` for every ``p_A`` variable (sorted naturally)."""
-    data = _loadmat(Path(path))
-    pre = [k[:-2] for k in data if k.endswith("_A") and len(k) > 2]
-
-    def key(s: str):
-        import re
-
-        return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
-
-    return sorted(pre, key=key)
+    return _prefixes(_loadmat(Path(path)))
 
 
 def read_mat(path: str | Path, prefix: str | None = None, signal_map: Mapping[str, str] | None = None,
@@ -216,23 +240,27 @@ def read_mat(path: str | Path, prefix: str | None = None, signal_map: Mapping[st
     data = _loadmat(p)
     pre = f"{prefix}_" if prefix else ""
     if prefix and f"{pre}A" not in data:
-        found = mat_prefixes(p)
+        found = _prefixes(data)
         raise ModelError(f"{p}:{pre}A", prefix, "a prefix present in the file: " + (", ".join(found) or "none"))
     label = name or (f"{p.stem}:{prefix}" if prefix else p.stem)
     return _plant_from_vars(lambda k: data.get(pre + k), str(p) if not prefix else f"{p}:{prefix}", label, signal_map)
 
 
 def read_plant(path: str | Path, signal_map: Mapping[str, str] | None = None, prefix: str | None = None) -> Plant:
-    """Read a plant from ``.npz`` or ``.mat`` by file suffix."""
+    """Read a plant from ``.npz`` or ``.mat`` by file suffix (``prefix`` selects a mass case)."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".npz":
-        if prefix:
-            raise ModelError(str(p), prefix, "no prefix for .npz files (one plant per file)")
-        return read_npz(p, signal_map)
+        return read_npz(p, signal_map, prefix=prefix)
     if suffix == ".mat":
         return read_mat(p, prefix, signal_map)
     raise ModelError(str(p), suffix or "(none)", "a .npz or .mat file")
+
+
+def plant_prefixes(path: str | Path) -> list[str]:
+    """Mass-case prefixes of a ``.npz`` or ``.mat`` file (empty: one unprefixed plant)."""
+    p = Path(path)
+    return npz_prefixes(p) if p.suffix.lower() == ".npz" else mat_prefixes(p)
 
 
 def read_mass_cases(paths: Sequence[str | Path] | str | Path, signal_map: Mapping[str, str] | None = None,
@@ -242,20 +270,18 @@ def read_mass_cases(paths: Sequence[str | Path] | str | Path, signal_map: Mappin
     Parameters
     ----------
     paths : path or sequence of paths
-        Several files (one plant each), or a single ``.mat`` file.
+        Several files (one plant each), or a single ``.npz`` or ``.mat`` file.
     signal_map : mapping, optional
     prefixes : sequence of str, optional
-        For a single ``.mat``: the prefixes to read (default: every ``*_A`` prefix,
-        or the unprefixed plant if there is none).
+        For a single file: the prefixes to read (default: every ``*_A`` prefix, or the
+        unprefixed plant if there is none).
     """
     if isinstance(paths, (str, Path)):
         p = Path(paths)
-        if p.suffix.lower() == ".mat":
-            pre = list(prefixes) if prefixes is not None else mat_prefixes(p)
-            if not pre:
-                return [read_mat(p, None, signal_map)]
-            return [read_mat(p, x, signal_map) for x in pre]
-        return [read_plant(p, signal_map)]
+        pre = list(prefixes) if prefixes is not None else plant_prefixes(p)
+        if not pre:
+            return [read_plant(p, signal_map)]
+        return [read_plant(p, signal_map, x) for x in pre]
     if prefixes is not None:
-        raise ModelError("prefixes", list(prefixes), "prefixes only with a single .mat file")
+        raise ModelError("prefixes", list(prefixes), "prefixes only with a single file")
     return [read_plant(p, signal_map) for p in paths]

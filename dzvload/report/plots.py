@@ -1333,6 +1333,9 @@ def _plant_responses(res, w: np.ndarray) -> dict[str, np.ndarray]:
     out = {}
     w = np.asarray(w, dtype=float)
     for mc in res.mass_cases:
+        if "eta_z_law" not in mc.plant.outputs:
+            raise FigureUnavailable(f"the model of mass case {mc.id} has no eta_z law (Eq. 17: nz_tip_left, "
+                                    "nz_tip_right and nz_cg, or eta_z_law itself)")
         a, b, c, d = mc.loop.linear_matrices()
         j = list(mc.plant.outputs).index("eta_z_law")
         x = np.linalg.solve(1j * w[:, None, None] * np.eye(a.shape[0]) - a, np.broadcast_to(b[:, :1], (w.size,) + b[:, :1].shape))

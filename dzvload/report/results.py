@@ -6,9 +6,10 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
+from dzvload.outputs import commit
 from dzvload.report import manifest as man
 from dzvload.report import tables
-from dzvload.report.writer import commit, dump_json, write_npz
+from dzvload.report.writer import dump_json, write_npz
 
 #: Files written by :func:`write_results` (before figures), in writing order.
 DATA_FILES = (
@@ -109,6 +110,7 @@ def write_results(
     *,
     plots: bool = True,
     timings: Optional[dict[str, float]] = None,
+    force: bool = False,
 ) -> dict[str, float]:
     """Write every file of the results directory *target* atomically.
 
@@ -217,5 +219,5 @@ def write_results(
         timings["total"] = sum(v for k, v in timings.items() if isinstance(v, float) and k != "total")
         dump_json(tmp / man.TIMINGS, {"note": "wall-clock seconds; not reproducible", **timings})
 
-    commit(target, build)
+    commit(target, build, force=force)
     return timings

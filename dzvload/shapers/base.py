@@ -587,6 +587,70 @@ class Shaper:
             y = y + c * _eval_integral(t, v, slope, J, m, t - d)
         return y
 
+    def exact(self, t: Any, u: Any):
+        """The shaped signal on ``[t[0], t[-1]]`` as an exact piecewise polynomial.
+
+        The input is taken as piecewise linear between samples and at rest at ``u[0]``
+        before ``t[0]`` (as :meth:`apply`). Each term ``c_k e^{-s d_k} / s^{m_k}`` of
+        ``S(s)`` turns the input's corners into corners at ``t_i + d_k`` and raises the
+        degree by ``m_k``, so the output is a polynomial of degree ``1 + max m_k`` between
+        the breakpoints ``{t_i + d_k}`` (Eq. 1-2 in the time domain, ``y(t) = sum_k c_k
+        (I^{m_k} u)(t - d_k)``). The breakpoints fall anywhere between samples; the
+        engine steps through them exactly (:func:`dzvload.sim.simulate`).
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+            Strictly increasing sample times [s].
+        u : array_like, shape (n,)
+            Input samples (any unit).
+
+        Returns
+        -------
+        dzvload.piecewise.PiecewisePolynomial
+            Equal to :meth:`apply` at the samples (to rounding), exact in between.
+        """
+        from dzvload.piecewise import PiecewisePolynomial, taylor_shift
+
+        t, u = _check_signal(t, u)
+        if u.ndim != 1:
+            raise InputError("u", u.shape, "one signal (a 1-D array)")
+        terms = self.terms if self.factors else [(1.0, 0.0, 0)]
+        order = max(m for _, _, m in terms)
+        p = 1 + order
+        u0 = float(u[0])
+        v = u - u0
+        slope = np.zeros_like(v)
+        if t.size > 1:
+            slope[:-1] = np.diff(v) / np.diff(t)
+        # the input's corners: where its slope changes (from rest before t[0]); changes at
+        # the rounding level of the slopes (a straight ramp's samples) are none
+        jump = np.abs(slope - np.r_[0.0, slope[:-1]])
+        corners = t[jump > 1e-12 * max(float(np.max(np.abs(slope))), 1e-300)]
+        delays = np.unique([d for _, d, _ in terms])
+        cand = np.sort((corners[:, None] + delays[None, :]).ravel())
+        t_end = float(t[-1])
+        tol = 1e-9 * (float(np.min(np.diff(t))) if t.size > 1 else 1.0)
+        cand = cand[(cand > t[0] + tol) & (cand < t_end - tol)]
+        breaks = [float(t[0])]
+        for b in cand:  # breakpoints closer than tol are one
+            if b - breaks[-1] > tol:
+                breaks.append(float(b))
+        breaks = np.array(breaks)
+        ends = np.r_[breaks[1:], t_end if t_end > breaks[-1] else breaks[-1] + 1.0]
+        mid = 0.5 * (breaks + ends)  # inside every piece: no breakpoint ambiguity
+        J = _node_integrals(t, v, slope, order)
+        D = np.zeros((breaks.size, p + 1))
+        D[:, 0] = u0 * self.dc_gain
+        for c, d, m in terms:
+            tau = mid - d
+            for j in range(min(m, p) + 1):  # d^j/dt^j of I^m u is I^(m-j) u
+                D[:, j] += c * _eval_integral(t, v, slope, J, m - j, tau)
+            if m + 1 <= p:  # and the (m+1)-th derivative is the input's slope
+                idx = np.searchsorted(t, tau, side="right") - 1
+                D[:, m + 1] += c * np.where(idx < 0, 0.0, slope[np.clip(idx, 0, None)])
+        return PiecewisePolynomial(breaks, taylor_shift(D, breaks - mid))
+
     # -- analysis (implemented in dzvload.shapers.analysis) --------------------------------
     def zeros(self, k: int = 5) -> list[complex]:
         """First *k* zeros in the closed upper half plane, sorted by imaginary part [rad/s].

@@ -27,30 +27,22 @@ _EXACT = dict(cache=True, nogil=True, boundscheck=False)  # event location: no r
 
 #: Per-loop arrays (first axis: loop; then mode where it applies), padded.
 KData = namedtuple("KData", [
-    "nd", "npair",              # (L,) modal coordinates, complex pairs
+    "nd", "npair", "jr",        # (L,) modal coordinates, complex pairs, index of r in zeta
     "al", "be", "ar",           # (L, npmax) Re/Im exp(lambda dt) of pairs, (L, nrmax) of reals
-    "psi", "psi_on", "E",       # (L, 5, 4, nz) input columns of e, (L, 5, 4) used, (L, 5, 4, 4) e-step
+    "psi", "psi_on", "E",       # (L, 5, ne, nz) input columns of e, (L, 5, ne) used, (L, 5, ne, ne) e-step
     "alg_on", "alg_row",        # (L,) tau = 0, (L, nw) delta = alg_row @ zeta in the linear mode
     "rank", "U", "W",           # (L, 5) rank, (L, 5, rmax, nz), (L, 5, rmax, nw) full-step correction
     "frow", "nf", "gco", "rco",  # (L, 5, 3, nw) functionals, (L, 5) used, (L, 5, NG, 4) guards, (L, 5, 4) rate
     "nxt",                      # (L, 5, NG) next mode per guard
-    "lam", "Gc", "GNc", "uc",   # (L, nlmax) eigenvalues, (L, 5, 4, nlmax) G and G N, (L, 5, nlmax) u (complex)
-    "N", "v",                   # (L, 5, 4, 4) exogenous dynamics, (L, 5, nw) rank-one rows
+    "lam", "Gc", "GNc", "uc",   # (L, nlmax) eigenvalues, (L, 5, ne, nlmax) G, (L, 5, p+1, ne, nlmax) G N^j,
+                                # (L, 5, nlmax) u (complex)
+    "Npow", "v",                # (L, 5, p+1, ne, ne) N^j / j!, (L, 5, nw) rank-one rows
     "ser", "p",                 # (L, 5, pmax, nw) series rows l_k, (L, 5) their number
     "snap_on", "snap",          # (L, 5) delta held (tau = 0 saturated) and its value
-    "orow",                     # (L, nout, nw) recorded plant outputs, padded to a multiple of 4 rows
+    "lo", "hi",                 # (L,) position limits of the deflection [rad]
 ])
 
 _MAX_SWITCHES = 12  # as dzvload.sim.engine._MAX_SWITCHES
-
-
-@nb.njit(inline="always", **_OPTS)
-def _slope(ref, row, k, dt):
-    """Slope of the reference after sample ``k`` (at the last sample: the one before)."""
-    n = ref.shape[1]
-    if k < n - 1:
-        return (ref[row, k + 1] - ref[row, k]) / dt
-    return (ref[row, n - 1] - ref[row, n - 2]) / dt
 
 
 @nb.njit(inline="always", **_OPTS)
@@ -68,34 +60,16 @@ def _functionals(fr, nf, z, f):
 
 
 @nb.njit(inline="always", **_OPTS)
-def _store(out, modes_out, row, k, m, z, f, ol, nout, pslot, act_slot, rc):
-    """Sample ``k``: plant outputs ``ol @ z``, actuator signals from the functionals ``f``, mode.
-
-    The outputs go four at a time (one pass over ``z``); ``ol`` is padded to a multiple
-    of four rows (``pslot`` -1: not stored), so every output is computed by the same
-    code in some lane of a group of four, and its value depends on its own row and ``z``
-    only, not on which other signals are recorded.
-    """
-    nw = z.shape[0]
-    for o in range(0, nout, 4):
-        r0, r1, r2, r3 = ol[o], ol[o + 1], ol[o + 2], ol[o + 3]
-        a0 = a1 = a2 = a3 = 0.0
-        for i in range(nw):
-            zi = z[i]
-            a0 += r0[i] * zi
-            a1 += r1[i] * zi
-            a2 += r2[i] * zi
-            a3 += r3[i] * zi
-        if pslot[o] >= 0:
-            out[pslot[o], row, k] = a0
-        if pslot[o + 1] >= 0:
-            out[pslot[o + 1], row, k] = a1
-        if pslot[o + 2] >= 0:
-            out[pslot[o + 2], row, k] = a2
-        if pslot[o + 3] >= 0:
-            out[pslot[o + 3], row, k] = a3
-    if act_slot[0] >= 0:
-        out[act_slot[0], row, k] = f[1]
+def _store(out, modes_out, row, k, m, z, f, traj, act_slot, rc, lo, hi):
+    """Sample ``k``: the state ``z`` into the case's trajectory (plant outputs are formed
+    from it afterwards, :func:`dzvload.sim.modal.simulate_group`), the actuator signals
+    from the functionals ``f``, the mode."""
+    if traj.shape[0]:
+        tk = traj[k]
+        for i in range(z.shape[0]):
+            tk[i] = z[i]
+    if act_slot[0] >= 0:  # rounding never takes the deflection past its limits
+        out[act_slot[0], row, k] = min(max(f[1], lo), hi)
     if act_slot[1] >= 0:
         out[act_slot[1], row, k] = rc[0] * f[0] + rc[1] * f[1] + rc[2] * f[2] + rc[3]
     if act_slot[2] >= 0:
@@ -104,10 +78,9 @@ def _store(out, modes_out, row, k, m, z, f, ol, nout, pslot, act_slot, rc):
 
 
 @nb.njit(inline="always", **_OPTS)
-def _step(npair, nd, alp, bet, arl, ps, on, Em, rk, Um, Wm, alg, ag, z, new):
+def _step(npair, nd, jr, alp, bet, arl, ps, on, Em, rk, Um, Wm, alg, ag, z, new):
     """``new`` = ``zeta`` after one full step (precomputed maps of one loop and mode)."""
     nw = z.shape[0]
-    jr = nw - 3
     ne = nw - nd
     for i in range(npair):
         p1 = z[i]
@@ -145,7 +118,7 @@ def _step(npair, nd, alp, bet, arl, ps, on, Em, rk, Um, Wm, alg, ag, z, new):
 @nb.njit(**_OPTS)
 def _full_step(d, lp, m, z, new):
     """``new`` = ``zeta`` after one full step ``dt`` in mode ``m`` of loop ``lp``."""
-    _step(d.npair[lp], d.nd[lp], d.al[lp], d.be[lp], d.ar[lp], d.psi[lp, m], d.psi_on[lp, m], d.E[lp, m],
+    _step(d.npair[lp], d.nd[lp], d.jr[lp], d.al[lp], d.be[lp], d.ar[lp], d.psi[lp, m], d.psi_on[lp, m], d.E[lp, m],
           d.rank[lp, m], d.U[lp, m], d.W[lp, m], m == 0 and d.alg_on[lp], d.alg_row[lp], z, new)
 
 
@@ -183,13 +156,14 @@ def _phi(zh, jmax, P):
 def _sub_step(d, lp, m, h, w, out, P, qc, zh, c):
     """``out`` = ``zeta`` after a sub-step ``h`` [s] in mode ``m`` (``ModalModes.advance``)."""
     nw = w.shape[0]
-    jr = nw - 3
+    jr = d.jr[lp]
     nd = d.nd[lp]
     npair = d.npair[lp]
     nl = nd - npair
     ne = nw - nd
     p = d.p[lp, m]
-    jmax = max(2, p + 1)
+    nj = d.GNc.shape[2]  # input terms h^(j+1) phi_(j+1) G N^j e, j < nj
+    jmax = max(nj, p + 1)
     lam = d.lam[lp]
     for i in range(nl):
         zh[i] = lam[i] * h
@@ -203,32 +177,40 @@ def _sub_step(d, lp, m, h, w, out, P, qc, zh, c):
             acc += sk[i] * w[i]
         c[k] = acc * hk
         hk *= h
-    Gc, GNc, uc = d.Gc[lp, m], d.GNc[lp, m], d.uc[lp, m]
+    GNc, uc = d.GNc[lp, m], d.uc[lp, m]
     for i in range(nl):
         if i < npair:
             q = w[i] - 1j * w[npair + i]
         else:
             q = w[npair + i] + 0j
-        ge = 0j
-        gne = 0j
-        for j in range(ne):
-            ge += Gc[j, i] * w[nd + j]
-            gne += GNc[j, i] * w[nd + j]
+        acc = P[0, i] * q
+        hj = h
+        for j in range(nj):
+            gne = 0j
+            Gj = GNc[j]
+            for jj in range(ne):
+                gne += Gj[jj, i] * w[nd + jj]
+            acc += (hj * P[j + 1, i]) * gne
+            hj *= h
         corr = 0j
         for k in range(p):
             corr += c[k] * P[k + 1, i]
-        qc[i] = P[0, i] * q + (h * P[1, i]) * ge + (h * h * P[2, i]) * gne + corr * uc[i]
+        qc[i] = acc + corr * uc[i]
     for i in range(npair):
         out[i] = qc[i].real
         out[npair + i] = -qc[i].imag
     for i in range(npair, nl):
         out[npair + i] = qc[i].real
-    Nm = d.N[lp, m]
+    Np = d.Npow[lp, m]
     for j in range(ne):
-        acc = w[nd + j]
-        for jj in range(ne):
-            acc += h * Nm[j, jj] * w[nd + jj]
-        out[nd + j] = acc
+        acc2 = w[nd + j]
+        hl = h
+        for ll in range(1, nj):
+            Nl = Np[ll]
+            for jj in range(ne):
+                acc2 += hl * Nl[j, jj] * w[nd + jj]
+            hl *= h
+        out[nd + j] = acc2
     if d.snap_on[lp, m]:
         out[nd] = d.snap[lp, m]
     if m == 0 and d.alg_on[lp]:
@@ -243,7 +225,7 @@ def _sub_step(d, lp, m, h, w, out, P, qc, zh, c):
 def _deriv(d, lp, m, w, out):
     """``out`` = d(zeta)/dt in mode ``m`` (``ModalModes.deriv``)."""
     nw = w.shape[0]
-    jr = nw - 3
+    jr = d.jr[lp]
     nd = d.nd[lp]
     npair = d.npair[lp]
     nl = nd - npair
@@ -269,7 +251,7 @@ def _deriv(d, lp, m, w, out):
             out[npair + i] = -acc.imag
         else:
             out[npair + i] = acc.real
-    Nm = d.N[lp, m]
+    Nm = d.Npow[lp, m, 1]
     for j in range(ne):
         acc2 = 0.0
         for jj in range(ne):
@@ -393,37 +375,20 @@ def _hermite_root(g0, d0, g1, d1):
 
 
 @nb.njit(**_EXACT)
-def _redo(d, lp, m, w0, dt, tol, w_out, wk):
-    """One step of one case with the switches located inside it (``engine._redo_step``).
+def _interval(d, lp, m, w, ua, ub, dt, tol, wk, P, qc, zh, c, f, g0, g1, r0, r1, dw):
+    """``w`` (in place) from the fraction *ua* to *ub* of a step, switches located inside.
 
-    ``w0`` is ``zeta`` at the step start; ``zeta`` at the end goes to ``w_out``. Returns
-    the mode valid from the step start and the mode at the end. ``wk`` is scratch.
+    As :func:`dzvload.sim.engine._advance_interval`: cubic Hermite root of the guard,
+    Newton on the exact sub-step, any number of switches. Returns the mode at *ub*.
     """
-    nw = w0.shape[0]
+    nw = w.shape[0]
     ng = d.gco.shape[2]
-    nl = d.lam.shape[1]
-    pmax = d.ser.shape[2]
-    P = np.empty((max(3, pmax + 2), nl), dtype=np.complex128)
-    qc = np.empty(nl, dtype=np.complex128)
-    zh = np.empty(nl, dtype=np.complex128)
-    c = np.empty(max(1, pmax))
-    f = np.empty(4)
-    g0 = np.empty(ng)
-    g1 = np.empty(ng)
-    r0 = np.empty(ng)
-    r1 = np.empty(ng)
-    dw = np.empty(nw)
-    w = wk[0]
     w_end = wk[1]
     w_u = wk[2]
-    for i in range(nw):
-        w[i] = w0[i]
-    m = _settle(d, lp, m, w, tol, f, g0)
-    m_start = m
-    u0 = 0.0
+    u0 = ua
     for _ in range(_MAX_SWITCHES):
-        H = (1.0 - u0) * dt
-        if u0 == 0.0:
+        H = (ub - u0) * dt
+        if u0 == 0.0 and ub == 1.0:
             _full_step(d, lp, m, w, w_end)
         else:
             _sub_step(d, lp, m, H, w, w_end, P, qc, zh, c)
@@ -434,8 +399,8 @@ def _redo(d, lp, m, w0, dt, tol, w_out, wk):
                 any_viol = True
         if not any_viol:
             for i in range(nw):
-                w_out[i] = w_end[i]
-            return m_start, m
+                w[i] = w_end[i]
+            return m
         _gvals(d, lp, m, w, f, g0)
         _grates(d, lp, m, w, f, r0, dw)
         _grates(d, lp, m, w_end, f, r1, dw)
@@ -465,30 +430,79 @@ def _redo(d, lp, m, w0, dt, tol, w_out, wk):
             _sub_step(d, lp, m, u * H, w, w_u, P, qc, zh, c)
         for i in range(nw):
             w[i] = w_u[i]
-        u0 = u0 + u * (1.0 - u0)
+        u0 = u0 + u * (ub - u0)
         m = _settle(d, lp, d.nxt[lp, m, gi], w, tol, f, g0)
-        if u0 >= 1.0:
-            for i in range(nw):
-                w_out[i] = w[i]
-            return m_start, m
-    # pathological chattering: accept the current mode to the step end
-    _sub_step(d, lp, m, (1.0 - u0) * dt, w, w_out, P, qc, zh, c)
+        if u0 >= ub:
+            return m
+    # pathological chattering: accept the current mode to the end of the interval
+    _sub_step(d, lp, m, (ub - u0) * dt, w, w_end, P, qc, zh, c)
+    for i in range(nw):
+        w[i] = w_end[i]
+    return m
+
+
+@nb.njit(**_EXACT)
+def _redo(d, lp, m, w0, dt, tol, w_out, wk, ev_u, ev_e, e0, e1):
+    """One step of one case with the switches located inside it (``engine._redo_step``).
+
+    ``w0`` is ``zeta`` at the step start; ``zeta`` at the end goes to ``w_out``. The
+    reference's breakpoints inside the step are events ``e0 .. e1 - 1``: at the fraction
+    ``ev_u[e]`` of the step the reference coordinates become ``ev_e[e]``. Returns the
+    mode valid from the step start and the mode at the end. ``wk`` is scratch (3, nw).
+    """
+    nw = w0.shape[0]
+    ng = d.gco.shape[2]
+    nl = d.lam.shape[1]
+    pmax = d.ser.shape[2]
+    nj = d.GNc.shape[2]
+    jr = d.jr[lp]
+    P = np.empty((max(nj + 1, pmax + 2), nl), dtype=np.complex128)
+    qc = np.empty(nl, dtype=np.complex128)
+    zh = np.empty(nl, dtype=np.complex128)
+    c = np.empty(max(1, pmax))
+    f = np.empty(4)
+    g0 = np.empty(ng)
+    g1 = np.empty(ng)
+    r0 = np.empty(ng)
+    r1 = np.empty(ng)
+    dw = np.empty(nw)
+    w = wk[0]
+    for i in range(nw):
+        w[i] = w0[i]
+    m = _settle(d, lp, m, w, tol, f, g0)
+    m_start = m
+    ua = 0.0
+    for e in range(e0, e1 + 1):
+        ub = ev_u[e] if e < e1 else 1.0
+        m = _interval(d, lp, m, w, ua, ub, dt, tol, wk, P, qc, zh, c, f, g0, g1, r0, r1, dw)
+        if e < e1:  # a corner of the reference: its derivatives jump
+            ee = ev_e[e]
+            for j in range(ee.shape[0]):
+                w[jr + j] = ee[j]
+            m = _settle(d, lp, m, w, tol, f, g0)
+        ua = ub
+    for i in range(nw):
+        w_out[i] = w[i]
     return m_start, m
 
 
 # ------------------------------------------------------------------------ hot loop
 @nb.njit(**_OPTS)
-def march(d, cases, Z, mode, loop_of, rows, ref, dt, tol, nout, pslot, act_slot, out, modes_out):
+def march(d, cases, Z, mode, loop_of, rows, R, ev_off, ev_k, ev_u, ev_e, dt, tol, act_slot, out, modes_out, traj):
     """Advance the cases ``cases`` from their state ``Z[b]`` (``zeta`` at sample 0, mode
     ``mode[b]``) over the whole grid; write the recorded signals and modes.
 
-    ``out`` (n_signals, B, N): plant outputs at ``pslot``, elevator, elevator rate and
-    command at ``act_slot`` (-1: not recorded); ``rows[b]`` is the case's row in ``ref``,
-    ``out`` and ``modes_out``.
+    ``R[b]`` (N, p + 1) are case ``b``'s reference coordinates ``r .. r^(p)`` at each
+    sample (right limits); its breakpoints inside steps are the events
+    ``ev_off[b] .. ev_off[b + 1] - 1`` (step ``ev_k``, fraction ``ev_u``, new reference
+    coordinates ``ev_e``), in time order. ``out`` (n_signals, B, N): elevator, elevator
+    rate and command at ``act_slot`` (-1: not recorded); ``rows[b]`` is the case's row in
+    ``out`` and ``modes_out``. ``traj[ci]`` (N, nw) receives the ``ci``-th case's state at
+    every sample (``traj`` of shape (1, 0, nw): none).
     """
     nw = Z.shape[1]
-    jr = nw - 3
-    n_samples = ref.shape[1]
+    nr = R.shape[2]
+    n_samples = R.shape[1]
     ng = d.gco.shape[2]
     buf = np.empty(nw)
     wk = np.empty((3, nw))
@@ -498,29 +512,37 @@ def march(d, cases, Z, mode, loop_of, rows, ref, dt, tol, nout, pslot, act_slot,
         lp = loop_of[b]
         m = mode[b]
         row = rows[b]
-        ol = d.orow[lp]
+        tr = traj[ci if ci < traj.shape[0] else 0]  # (0, nw) when no trajectory is wanted
+        lo, hi = d.lo[lp], d.hi[lp]
+        jr = d.jr[lp]
         z = Z[b]
+        Rb = R[b]
         new = buf
         swapped = False
         k = 0
-        z[jr] = ref[row, 0]
-        z[jr + 1] = _slope(ref, row, 0, dt)
+        ep, e_end = ev_off[b], ev_off[b + 1]
+        for j in range(nr):
+            z[jr + j] = Rb[0, j]
         npair, nd = d.npair[lp], d.nd[lp]
         alp, bet, arl, ag = d.al[lp], d.be[lp], d.ar[lp], d.alg_row[lp]
         fr, nfm, gm, rc = d.frow[lp, m], d.nf[lp, m], d.gco[lp, m], d.rco[lp, m]
         ps, on, Em, rk, Um, Wm = d.psi[lp, m], d.psi_on[lp, m], d.E[lp, m], d.rank[lp, m], d.U[lp, m], d.W[lp, m]
         alg = m == 0 and d.alg_on[lp]
         _functionals(fr, nfm, z, f)
-        _store(out, modes_out, row, 0, m, z, f, ol, nout, pslot, act_slot, rc)
+        _store(out, modes_out, row, 0, m, z, f, tr, act_slot, rc, lo, hi)
         while k < n_samples - 1:
-            _step(npair, nd, alp, bet, arl, ps, on, Em, rk, Um, Wm, alg, ag, z, new)
-            _functionals(fr, nfm, new, f)
-            viol = False
-            for g in range(ng):
-                if gm[g, 0] * f[0] + gm[g, 1] * f[1] + gm[g, 2] * f[2] + gm[g, 3] < -tol:
-                    viol = True
+            e0 = ep
+            while ep < e_end and ev_k[ep] == k:
+                ep += 1
+            viol = ep > e0  # a breakpoint of the reference inside this step: redo it
+            if not viol:
+                _step(npair, nd, jr, alp, bet, arl, ps, on, Em, rk, Um, Wm, alg, ag, z, new)
+                _functionals(fr, nfm, new, f)
+                for g in range(ng):
+                    if gm[g, 0] * f[0] + gm[g, 1] * f[1] + gm[g, 2] * f[2] + gm[g, 3] < -tol:
+                        viol = True
             if viol:
-                m_start, m_end = _redo(d, lp, m, z, dt, tol, new, wk)
+                m_start, m_end = _redo(d, lp, m, z, dt, tol, new, wk, ev_u, ev_e, e0, ep)
                 if m_start != m:  # the mode switched exactly at the sample: book it there
                     modes_out[row, k] = m_start
                     if act_slot[1] >= 0:
@@ -534,19 +556,20 @@ def march(d, cases, Z, mode, loop_of, rows, ref, dt, tol, nout, pslot, act_slot,
             k += 1
             z, new = new, z
             swapped = not swapped
-            # the sampled reference at the new sample (the state carries r + h r')
-            r_s = ref[row, k]
-            s_s = _slope(ref, row, k, dt)
-            dr = r_s - z[jr]
-            ds = s_s - z[jr + 1]
-            z[jr] = r_s
-            z[jr + 1] = s_s
+            # the reference coordinates at the new sample (the state carries their propagation)
             if viol:
+                for j in range(nr):
+                    z[jr + j] = Rb[k, j]
                 _functionals(fr, nfm, z, f)
             else:
                 for q in range(3):
-                    f[q] += fr[q, jr] * dr + fr[q, jr + 1] * ds
-            _store(out, modes_out, row, k, m, z, f, ol, nout, pslot, act_slot, rc)
+                    acc = 0.0
+                    for j in range(nr):
+                        acc += fr[q, jr + j] * (Rb[k, j] - z[jr + j])
+                    f[q] += acc
+                for j in range(nr):
+                    z[jr + j] = Rb[k, j]
+            _store(out, modes_out, row, k, m, z, f, tr, act_slot, rc, lo, hi)
         mode[b] = m
         if swapped:  # the state is in the scratch buffer
             zb = Z[b]

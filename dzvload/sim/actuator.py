@@ -14,7 +14,12 @@ command [rad]; the position limits are incremental too (``pos_min < 0 < pos_max`
       d(delta)/dt = clip((clip(c, pos_min, pos_max) - delta) / tau, -rate_limit, +rate_limit)
 
   a first-order lag towards the saturated command whose speed is clipped. The
-  right-hand side is continuous (Lipschitz) in ``c`` and ``delta``.
+  right-hand side is continuous (Lipschitz) in ``c`` and ``delta``. The position limit
+  acts on the command, as a flight-control computer's command limiter (the Simulink
+  chain saturation -> 1/tau -> rate saturation -> integrator): the deflection approaches
+  a limit as the lag does and stays inside. A servo whose stops catch the deflection
+  itself (an integrator with limited output) would reach the limit in finite time and
+  leave it as soon as the command turns; the two agree for ``tau = 0``.
 * ``tau == 0``: an ideal rate limiter followed by saturation. ``delta`` equals
   ``clip(c, pos_min, pos_max)`` exactly while that signal moves no faster than
   ``rate_limit``; otherwise ``delta`` moves at ``+-rate_limit`` towards it until it has

@@ -77,13 +77,13 @@ GUARD_TOL = 1e-10
 GRID_RTOL = 1e-6
 #: Realisations accepted by :func:`simulate` (``method``).
 METHODS = ("auto", "modal", "dense")
-#: ``method="auto"`` takes the modal realisation when the dense one is estimated to take
-#: longer than this [s]: loading the compiled kernel costs a fresh process about 0.5 s
-#: (numba import and cache load, measured), so below it numpy alone finishes first.
-AUTO_MODAL_SECONDS = 1.0
-#: Dense cost model [s]: numpy overhead per step + per multiply-add of the batched
-#: step products (calibrated on the 2-core benchmark machine, benchmarks/RESULTS.md).
-DENSE_STEP_S, DENSE_MAC_S = 1.0e-5, 2.5e-10
+#: ``method="auto"`` takes the modal realisation from this many case-steps (cases x
+#: samples) on. A fresh process pays about 0.6 s to import numba and load the compiled
+#: kernel (measured: import 0.19-0.25 s, first call 0.36-0.50 s); from there on the modal
+#: kernel takes 0.1-0.3 us per case-step and the dense numpy realisation 2.5-3.5 us (its
+#: batched products are small matrix-vector products, one per case), so below this size
+#: numpy alone finishes first and above it the kernel does (benchmarks/RESULTS.md).
+AUTO_MODAL_CASE_STEPS = 200_000
 _MAX_SWITCHES = 12   # mode switches handled within one step of one case
 _CHUNK = 256         # steps between conversions of stored states to signals (dense)
 
@@ -132,6 +132,7 @@ class _Equations:
     """
 
     nz: int
+    p: int                 # degree of the reference between breakpoints (w holds r .. r^(p))
     ideal: bool
     omega: np.ndarray      # (5, nw, nw) continuous dynamics of w; NaN where unreachable
     alg: list              # per mode: None or the (nw,) row with delta = row @ w
@@ -146,7 +147,12 @@ class _Equations:
 
     @property
     def nw(self) -> int:
-        return self.nz + 3
+        return self.nz + self.p + 2
+
+    @property
+    def j1(self) -> int:
+        """Index of the constant 1 in ``w``."""
+        return self.nz + self.p + 1
 
     def gco(self, dt: float) -> np.ndarray:
         """``(5, NG, 4)`` guard forms for the step ``dt`` [s] (``tau = 0`` rate guards in rad)."""
@@ -155,25 +161,25 @@ class _Equations:
     def basis(self, m: int) -> np.ndarray:
         """``(4, nw)`` rows of the basis functionals of mode ``m``."""
         e = np.eye(self.nw)
-        return np.vstack([self.cmd[m], e[self.nz - 1], self.cdot, e[self.nz + 2]])
+        return np.vstack([self.cmd[m], e[self.nz - 1], self.cdot, e[self.j1]])
 
 
-def _equations(loop: ClosedLoop) -> _Equations:
-    """The loop's equations in every actuator mode (memoised on the loop)."""
-    eq = loop._cache.get("equations")
+def _equations(loop: ClosedLoop, p: int = 1) -> _Equations:
+    """The loop's equations in every actuator mode for a reference of degree *p* (memoised on the loop)."""
+    eq = loop._cache.get(("equations", p))
     if eq is None:
-        eq = _build_equations(loop)
-        loop._cache["equations"] = eq
+        eq = _build_equations(loop, p)
+        loop._cache[("equations", p)] = eq
     return eq
 
 
-def _build_equations(loop: ClosedLoop) -> _Equations:
+def _build_equations(loop: ClosedLoop, p: int = 1) -> _Equations:
     P = loop.parts
     act = loop.actuator
     n, nc = P.A.shape[0], P.Ac.shape[0]
     nz = n + nc + 1
-    nw = nz + 3
-    jd, jr, js, j1 = nz - 1, nz, nz + 1, nz + 2
+    nw = nz + p + 2
+    jd, jr, j1 = nz - 1, nz, nz + p + 1
     e = np.eye(nw)
     rho, pmax, pmin, tau = act.rate_limit, act.pos_max, act.pos_min, act.tau
     ideal = act.ideal
@@ -203,7 +209,8 @@ def _build_equations(loop: ClosedLoop) -> _Equations:
         O[n:jd, n:jd] = P.Ac
         O[n:jd, jr] = P.bcr
         O[n:jd] += np.outer(P.Bcy @ P.dm, into)
-        O[jr, js] = 1.0
+        for j in range(p):  # r^(j)' = r^(j+1): the reference is a polynomial of degree p
+            O[jr + j, jr + j + 1] = 1.0
         if alg[m] is not None:
             O[jd] = alg[m] @ O
         elif m == LIN:
@@ -266,7 +273,7 @@ def _build_equations(loop: ClosedLoop) -> _Equations:
                 gco[m, i], nxt[m, i] = form, target
                 dt_rows[m, i] = ideal and m == LIN and j < 2
                 i += 1
-    return _Equations(nz=nz, ideal=ideal, omega=omega, alg=alg, reach=reach, nxt=nxt, gco_unit=gco,
+    return _Equations(nz=nz, p=p, ideal=ideal, omega=omega, alg=alg, reach=reach, nxt=nxt, gco_unit=gco,
                       dt_rows=dt_rows, rco=rco, cmd=cmd, cdot=cdot, c_dyn=c_dyn)
 
 
@@ -399,6 +406,10 @@ class _EquationView:
     def nxt(self) -> np.ndarray:
         return self.eq.nxt
 
+    @property
+    def nw(self) -> int:
+        return self.eq.nw
+
 
 @dataclass
 class _Modes(_EquationView):
@@ -446,12 +457,12 @@ class _Modes(_EquationView):
         return ops
 
 
-def _build_modes(loop: ClosedLoop, dt: float) -> _Modes:
-    """The dense realisation of a loop for the step ``dt`` [s] (memoised for the last ``dt``)."""
-    got = loop._cache.get("dense")
+def _build_modes(loop: ClosedLoop, dt: float, p: int = 1) -> _Modes:
+    """The dense realisation of a loop for the step ``dt`` [s] and reference degree *p* (memoised for the last ``dt``)."""
+    got = loop._cache.get(("dense", p))
     if got is not None and got.dt == dt:
         return got
-    eq = _equations(loop)
+    eq = _equations(loop, p)
     gco = eq.gco(dt)
     guards = np.stack([gco[m] @ eq.basis(m) for m in range(5)])
     full = np.full((5, eq.nw, eq.nw), np.nan)
@@ -460,7 +471,7 @@ def _build_modes(loop: ClosedLoop, dt: float) -> _Modes:
         for m in range(5):
             if eq.reach[m]:
                 full[m] = md.step(m, dt)
-    loop._cache["dense"] = md
+    loop._cache[("dense", p)] = md
     return md
 
 
@@ -515,24 +526,40 @@ def _initial_mode(md, w: np.ndarray, pos: tuple[float, float]) -> int:
     return _settle(md, LIN, w)
 
 
-def _redo_step(md, m: int, w0: np.ndarray, dt: float) -> tuple[np.ndarray, int, int]:
+def _redo_step(md, m: int, w0: np.ndarray, dt: float, breaks=()) -> tuple[np.ndarray, int, int]:
     """One step of one case with mode switches located inside it.
 
     ``md`` is a realisation (:class:`_Modes` or :class:`dzvload.sim.modal.ModalModes`)
-    and ``w0`` the extended state at the step start in its coordinates. Returns the
-    extended state at the step end, the mode valid from the step start and the end mode.
+    and ``w0`` the extended state at the step start in its coordinates. *breaks* are the
+    reference's breakpoints inside the step, ``(u, derivs)`` with ``u`` in (0, 1) the
+    fraction of the step (increasing) and ``derivs`` the reference coordinates
+    ``r .. r^(p)`` of the new piece there. Returns the extended state at the step end,
+    the mode valid from the step start and the end mode.
     """
     m = _settle(md, m, w0)
     m_start = m
-    w = w0
-    u0 = 0.0  # fraction of the step done
+    w, ua = w0, 0.0
+    jr = md.nz
+    for ub, derivs in list(breaks) + [(1.0, None)]:
+        w, m = _advance_interval(md, m, w, ua, ub, dt)
+        if derivs is not None:  # a corner of the reference: its derivatives jump
+            w = w.copy()
+            w[jr:jr + len(derivs)] = derivs
+            m = _settle(md, m, w)
+        ua = ub
+    return w, m_start, m
+
+
+def _advance_interval(md, m: int, w: np.ndarray, ua: float, ub: float, dt: float) -> tuple[np.ndarray, int]:
+    """``w`` from the fraction *ua* to *ub* of a step, mode switches located inside; returns (w, mode)."""
+    u0 = ua
     for _ in range(_MAX_SWITCHES):
-        H = (1.0 - u0) * dt
-        w_end = md.advance(m, H, w, full=u0 == 0.0)
+        H = (ub - u0) * dt
+        w_end = md.advance(m, H, w, full=u0 == 0.0 and ub == 1.0)
         g1 = md.gvals(m, w_end)
         viol = np.flatnonzero(g1 < -GUARD_TOL)
         if viol.size == 0:
-            return w_end, m_start, m
+            return w_end, m
         g0 = md.gvals(m, w)
         d0 = md.grates(m, w) * H
         d1 = md.grates(m, w_end) * H
@@ -553,32 +580,34 @@ def _redo_step(md, m: int, w0: np.ndarray, dt: float) -> tuple[np.ndarray, int, 
             u = u_new
             w_u = md.advance(m, u * H, w)
         w = w_u
-        u0 = u0 + u * (1.0 - u0)
+        u0 = u0 + u * (ub - u0)
         m = _settle(md, int(md.nxt[m, i]), w)
-        if u0 >= 1.0:
-            return w, m_start, m
-    # pathological chattering: accept the current mode to the step end
-    return md.advance(m, (1.0 - u0) * dt, w), m_start, m
+        if u0 >= ub:
+            return w, m
+    # pathological chattering: accept the current mode to the end of the interval
+    return md.advance(m, (ub - u0) * dt, w), m
 
 
 # ------------------------------------------------------------------------ hot loop
-def _march(ops, modes, loop_of, mds, z0, r, s, dt, flush):
+def _march(ops, modes, loop_of, mds, z0, R, events, dt, flush):
     """Advance all cases of a dense group over the whole grid.
 
     ``ops[l]`` are the per-loop operators ``(5, nz + 2 NG, nw)``; ``modes`` (B,) the
-    current modes (updated in place); ``r``, ``s`` (N, B) reference and slope.
-    Every ``_CHUNK`` samples ``flush(k0, k1, W, M)`` receives the extended states
-    ``W`` (B, k1 - k0, nw) (only the ``z`` columns filled) and the modes ``M``
-    (B, k1 - k0) valid from each sample.
+    current modes (updated in place); ``R`` (N, B, p + 1) the reference coordinates
+    ``r .. r^(p)`` at each sample (right limits); ``events[k]`` the cases with reference
+    breakpoints inside step ``k``: ``{b: [(u, derivs), ...]}``. Every ``_CHUNK`` samples
+    ``flush(k0, k1, W, M)`` receives the extended states ``W`` (B, k1 - k0, nw) (only the
+    ``z`` columns filled) and the modes ``M`` (B, k1 - k0) valid from each sample.
     """
-    N, B = r.shape
+    N, B, nr = R.shape
     nz = z0.shape[1]
-    w = np.empty((B, nz + 3, 1))
+    nw = nz + nr + 1
+    w = np.empty((B, nw, 1))
     w[:, :nz, 0] = z0
-    w[:, nz + 2] = 1.0
+    w[:, nw - 1] = 1.0
     cur = np.stack([ops[loop_of[b]][modes[b]] for b in range(B)])
     out = np.empty((B, cur.shape[1], 1))
-    W = np.empty((B, _CHUNK, nz + 3))
+    W = np.empty((B, _CHUNK, nw))
     M = np.empty((B, _CHUNK), dtype=np.int8)
     k0 = 0
     for k in range(N):
@@ -587,15 +616,17 @@ def _march(ops, modes, loop_of, mds, z0, r, s, dt, flush):
         M[:, j] = modes
         if k == N - 1:
             break
-        w[:, nz, 0] = r[k]
-        w[:, nz + 1, 0] = s[k]
+        w[:, nz:nz + nr, 0] = R[k]
         np.matmul(cur, w, out=out)
+        brk = events.get(k, {})
+        redo = set(brk)
         if out[:, nz:].min() < -GUARD_TOL:
-            for b in np.flatnonzero(out[:, nz:, 0].min(axis=1) < -GUARD_TOL):
-                md = mds[loop_of[b]]
-                w_end, M[b, j], modes[b] = _redo_step(md, int(modes[b]), w[b, :, 0].copy(), dt)
-                out[b, :nz, 0] = w_end[:nz]
-                cur[b] = ops[loop_of[b]][modes[b]]
+            redo.update(int(b) for b in np.flatnonzero(out[:, nz:, 0].min(axis=1) < -GUARD_TOL))
+        for b in sorted(redo):
+            md = mds[loop_of[b]]
+            w_end, M[b, j], modes[b] = _redo_step(md, int(modes[b]), w[b, :, 0].copy(), dt, brk.get(b, ()))
+            out[b, :nz, 0] = w_end[:nz]
+            cur[b] = ops[loop_of[b]][modes[b]]
         w[:, :nz] = out[:, :nz]
         if j == _CHUNK - 1:
             flush(k0, k + 1, W, M)
@@ -682,58 +713,58 @@ def _numba_available() -> bool:
 
 
 def _choose_modal(method: str, loops: Sequence[ClosedLoop], N: int) -> bool:
+    """The realisation by the inputs alone (same input, same output): :data:`AUTO_MODAL_CASE_STEPS`."""
     if method == "dense":
         return False
     if method == "modal":
         if not _numba_available():  # pragma: no cover - numba is a dependency
             raise InputError("method", method, "'dense' or 'auto' (the modal path needs numba)")
         return True
-    return _dense_seconds(loops, N) > AUTO_MODAL_SECONDS and _numba_available()
-
-
-def _dense_seconds(loops: Sequence[ClosedLoop], N: int) -> float:
-    """Estimated run time [s] of the dense realisation (:data:`DENSE_STEP_S`, :data:`DENSE_MAC_S`)."""
-    macs = sum((lp.n_states + 2 * _NG) * (lp.n_states + 3) for lp in loops)
-    groups = len({lp.n_states for lp in loops})
-    return float(N) * (groups * DENSE_STEP_S + macs * DENSE_MAC_S)
+    return len(loops) * N >= AUTO_MODAL_CASE_STEPS and _numba_available()
 
 
 def simulate(
     loops: Sequence[ClosedLoop],
     t: np.ndarray,
-    ref: np.ndarray,
+    ref,
     record: Sequence[str] | None = None,
     *,
     method: str = "auto",
 ) -> SimResult:
     """Simulate a batch of closed loops, each driven by its own reference signal.
 
-    The reference is the output of the feed-forward element (already applied), taken as
-    piecewise linear between samples. Every loop starts from trim (zero incremental
-    state; the equilibrium when ``ref[:, 0] = 0``). Linear parts are discretised exactly
-    and actuator mode switches are located inside the steps (module docstring).
+    The reference is the output of the feed-forward element, given exactly: either as
+    samples on ``t`` (taken as straight lines between samples) or as a
+    :class:`dzvload.piecewise.PiecewisePolynomial` whose breakpoints may fall anywhere
+    between samples (a shaper's output, :meth:`dzvload.shapers.Shaper.exact`). Every
+    loop starts from trim (zero incremental state; the equilibrium when the reference
+    starts at 0). Linear parts are discretised exactly, the reference's breakpoints and
+    the actuator mode switches are located inside the steps (module docstring), so the
+    result does not depend on where the grid falls.
 
     Parameters
     ----------
     loops : sequence of ClosedLoop, length B
         Loops may differ (mass cases, controllers, actuators); loops with different
-        state sizes are simulated in separate groups.
+        state sizes or reference degrees are simulated in separate groups.
     t : ndarray, shape (N,)
         Uniform time grid [s].
-    ref : ndarray, shape (B, N)
+    ref : ndarray, shape (B, N), or sequence of B references
         Reference of each loop: elevator command [rad] for a SAS, pitch-rate command
-        [rad/s] for a CAS.
+        [rad/s] for a CAS; each an array of N samples or a ``PiecewisePolynomial`` that
+        starts at ``t[0]``.
     record : sequence of str, optional
         Signals to keep: plant outputs and/or ``elevator``, ``elevator_rate``,
         ``elevator_cmd``. Default: every plant output common to all loops (in the first
         loop's order) and the three actuator signals. Memory is ``B x N`` floats per
-        recorded signal (plus one byte for the mode).
+        recorded signal (plus one byte for the mode). A recorded signal does not depend
+        on which other signals are recorded.
     method : {"auto", "modal", "dense"}
         Realisation of the exact step (module docstring; both agree to rounding, far
         inside the accuracy contract). ``"modal"`` falls back to ``"dense"`` for a loop
-        whose eigenvector basis is ill-conditioned. ``"auto"``: ``"modal"`` where the
-        dense realisation is estimated to take more than :data:`AUTO_MODAL_SECONDS`,
-        else ``"dense"`` (a choice by the inputs alone: same input, same output).
+        whose eigenvector basis is ill-conditioned. ``"auto"``: ``"modal"`` from
+        :data:`AUTO_MODAL_CASE_STEPS` cases x samples on, else ``"dense"`` (a choice by
+        the inputs alone: same input, same output).
 
     Returns
     -------
@@ -753,11 +784,7 @@ def simulate(
         raise InputError("loops", None, "a non-empty sequence of ClosedLoop")
     t, dt = _check_grid(t)
     B, N = len(loops), t.size
-    ref = np.asarray(ref, dtype=float)
-    if ref.shape != (B, N):
-        raise InputError("ref", ref.shape, f"an array of shape ({B}, {N}) (loops x samples)")
-    if not np.all(np.isfinite(ref)):
-        raise InputError("ref", "non-finite values", "finite reference signals")
+    refs = _references(ref, t, B)
     names = [_loop_name(lp, i) for i, lp in enumerate(loops)]
     if record is None:
         common = [o for o in loops[0].outputs if all(o in lp.outputs for lp in loops[1:])]
@@ -771,9 +798,10 @@ def simulate(
                 have = ", ".join(lp.outputs + ACTUATOR_SIGNALS)
                 raise InputError("record", name, f"a signal of every loop ({nm} has {have})")
 
+    degree = [_degree(r) for r in refs]
     use_modal = _choose_modal(method, loops, N)
-    modal_of: dict[int, object] = {}
-    dense_of: dict[int, _Modes] = {}
+    modal_of: dict[tuple[int, int], object] = {}
+    dense_of: dict[tuple[int, int], _Modes] = {}
     with _blas_single(max(lp.n_states for lp in loops)):
         seen: set[int] = set()
         for i, lp in enumerate(loops):
@@ -784,50 +812,116 @@ def simulate(
         if use_modal:
             from dzvload.sim import modal
 
-            for lp in loops:
-                if id(lp) not in modal_of:
-                    modal_of[id(lp)] = modal.realise(lp, dt)
-        for lp in loops:
-            if modal_of.get(id(lp)) is None and id(lp) not in dense_of:
-                dense_of[id(lp)] = _build_modes(lp, dt)
+            for lp, p in zip(loops, degree):
+                if (id(lp), p) not in modal_of:
+                    modal_of[(id(lp), p)] = modal.realise(lp, dt, p)
+        for lp, p in zip(loops, degree):
+            if modal_of.get((id(lp), p)) is None and (id(lp), p) not in dense_of:
+                dense_of[(id(lp), p)] = _build_modes(lp, dt, p)
 
     store = np.empty((len(record), B, N))
     signals = {name: store[j] for j, name in enumerate(record)}
     modes_out = np.empty((B, N), dtype=np.int8)
-    groups: dict[tuple[int, bool], list[int]] = {}
-    for i, lp in enumerate(loops):
-        groups.setdefault((lp.n_states, modal_of.get(id(lp)) is not None), []).append(i)
+    groups: dict[tuple[int, int, bool], list[int]] = {}
+    for i, (lp, p) in enumerate(zip(loops, degree)):
+        groups.setdefault((lp.n_states, p, modal_of.get((id(lp), p)) is not None), []).append(i)
     used = set()
-    for (nz, is_modal), idx in groups.items():
+    for (nz, p, is_modal), idx in groups.items():
         group = [loops[i] for i in idx]
+        R, events = _reference_table([refs[i] for i in idx], t, dt, p)
         if is_modal:
             from dzvload.sim import modal
 
-            modal.simulate_group(group, [modal_of[id(lp)] for lp in group], np.array(idx), dt, ref, record,
-                                 store, modes_out)
+            modal.simulate_group(group, [modal_of[(id(lp), p)] for lp in group], np.array(idx), dt, R, events,
+                                 record, store, modes_out)
             used.add("modal")
         else:
             with _blas_single(nz):  # the batched step products and the output products
-                _simulate_group(group, np.array(idx), dense_of, dt, ref[idx], _slope(ref[idx], dt), record,
-                                signals, modes_out)
+                _simulate_group(group, np.array(idx), [dense_of[(id(lp), p)] for lp in group], dt, R, events,
+                                record, signals, modes_out)
             used.add("dense")
     return SimResult(time=t.copy(), signals=signals, labels=tuple(names), modes=modes_out,
                      method="+".join(sorted(used, reverse=True)))
 
 
-def _slope(r: np.ndarray, dt: float) -> np.ndarray:
-    """``(B, N)`` slope of the piecewise-linear reference after each sample (last: the one before)."""
-    slope = np.empty_like(r)
-    slope[:, :-1] = np.diff(r, axis=1) / dt
-    slope[:, -1] = slope[:, -2]
-    return slope
+# ------------------------------------------------------------------- references
+#: A reference breakpoint within this fraction of a step of a sample is taken as at the sample.
+BREAK_SNAP = 1e-9
 
 
-def _signal_rows(loop: ClosedLoop, record: Sequence[str]) -> np.ndarray:
+def _references(ref, t: np.ndarray, B: int) -> list:
+    """The references as a list of B items: (N,) sample arrays or PiecewisePolynomial."""
+    from dzvload.piecewise import PiecewisePolynomial
+
+    N = t.size
+    if isinstance(ref, (list, tuple)):
+        items = list(ref)
+        if len(items) != B:
+            raise InputError("ref", len(items), f"{B} references (one per loop)")
+    else:
+        arr = np.asarray(ref, dtype=float)
+        if arr.shape != (B, N):
+            raise InputError("ref", arr.shape, f"an array of shape ({B}, {N}) (loops x samples)")
+        items = list(arr)
+    out = []
+    for i, r in enumerate(items):
+        if isinstance(r, PiecewisePolynomial):
+            if r.breaks[0] > t[0] + BREAK_SNAP * (t[1] - t[0]):
+                raise InputError(f"ref[{i}]", float(r.breaks[0]), f"a reference that starts at t[0] = {t[0]:g} s")
+            out.append(r)
+            continue
+        a = np.asarray(r, dtype=float)
+        if a.shape != (N,):
+            raise InputError(f"ref[{i}]", a.shape, f"{N} samples or a PiecewisePolynomial")
+        if not np.all(np.isfinite(a)):
+            raise InputError("ref", "non-finite values", "finite reference signals")
+        out.append(a)
+    return out
+
+
+def _degree(r) -> int:
+    """Degree of a reference between breakpoints (samples: 1, straight lines)."""
+    return 1 if isinstance(r, np.ndarray) else max(1, r.degree)
+
+
+def _reference_table(refs: list, t: np.ndarray, dt: float, p: int):
+    """The references of a group on the step grid.
+
+    Returns ``R`` (B, N, p + 1), the reference coordinates ``r .. r^(p)`` at each sample
+    (right limits), and the breakpoints strictly inside steps as
+    ``events[k] = {b: [(u, derivs), ...]}`` (``u`` the fraction of step ``k``, increasing).
+    """
+    from dzvload.piecewise import taylor_shift
+
+    B, N = len(refs), t.size
+    R = np.zeros((B, N, p + 1))
+    events: dict[int, dict[int, list]] = {}
+    steps = np.arange(N, dtype=float)
+    for b, r in enumerate(refs):
+        if isinstance(r, np.ndarray):  # straight lines between samples
+            R[b, :, 0] = r
+            R[b, :-1, 1] = np.diff(r) / dt
+            R[b, -1, 1] = R[b, -2, 1]
+            continue
+        d = np.zeros((r.breaks.size, p + 1))
+        d[:, : r.degree + 1] = r.derivs
+        beta = (r.breaks - t[0]) / dt
+        near = np.rint(beta)
+        on_grid = np.abs(beta - near) <= BREAK_SNAP
+        beta_s = np.where(on_grid, near, beta)
+        piece = np.clip(np.searchsorted(beta_s, steps, side="right") - 1, 0, None)
+        R[b] = taylor_shift(d[piece], (steps - beta_s[piece]) * dt)
+        for i in np.flatnonzero(~on_grid & (beta > 0) & (beta < N - 1)):
+            k = int(np.floor(beta[i]))
+            events.setdefault(k, {}).setdefault(b, []).append((float(beta[i] - k), d[i]))
+    return R, events
+
+
+def _signal_rows(loop: ClosedLoop, record: Sequence[str], p: int = 1) -> np.ndarray:
     """``(nw, len(record) - rate)`` rows of the recorded signals over ``w`` (mode independent)."""
     P = loop.parts
     n, nz = P.A.shape[0], loop.n_states
-    nw = nz + 3
+    nw = nz + p + 2
     rows = []
     for name in record:
         row = np.zeros(nw)
@@ -844,11 +938,15 @@ def _signal_rows(loop: ClosedLoop, record: Sequence[str]) -> np.ndarray:
     return np.array(rows).reshape(len(rows), nw).T
 
 
-def _initial_state(md, lp: ClosedLoop, r0: float, s0: float) -> tuple[np.ndarray, int]:
-    """Extended state at the first sample (trim; algebraic delta for ``tau = 0``) and its mode."""
+def _initial_state(md, lp: ClosedLoop, e0: np.ndarray) -> tuple[np.ndarray, int]:
+    """Extended state at the first sample (trim; algebraic delta for ``tau = 0``) and its mode.
+
+    *e0* are the reference coordinates ``r .. r^(p)`` at the first sample.
+    """
     nz = md.nz
-    w0 = np.zeros(nz + 3)
-    w0[nz], w0[nz + 1], w0[nz + 2] = r0, s0, 1.0
+    w0 = np.zeros(md.nw)
+    w0[nz:nz + len(e0)] = e0
+    w0[-1] = 1.0
     mode = _initial_mode(md, w0, (lp.actuator.pos_min, lp.actuator.pos_max))
     delta = md.algebraic(mode, w0)
     if delta is not None:  # tau = 0: delta is algebraic at the first sample
@@ -856,16 +954,21 @@ def _initial_state(md, lp: ClosedLoop, r0: float, s0: float) -> tuple[np.ndarray
     return w0, mode
 
 
-def _simulate_group(loops, where_idx, prepared, dt, r, s, record, signals, modes_out) -> None:
-    """Simulate loops of one state size (dense); write into ``signals[name][where_idx]``."""
-    B, N = r.shape
+def _simulate_group(loops, where_idx, mds_of, dt, R, events, record, signals, modes_out) -> None:
+    """Simulate loops of one state size and reference degree (dense); write into ``signals[name][where_idx]``.
+
+    ``mds_of[b]`` is the dense realisation of ``loops[b]``; ``R``, ``events`` the group's
+    references (:func:`_reference_table`).
+    """
+    B, N, nr = R.shape
+    p = nr - 1
     uniq: dict[int, int] = {}
     loop_of = np.empty(B, dtype=int)
     mds, ops = [], []
     for b, lp in enumerate(loops):
         if id(lp) not in uniq:
             uniq[id(lp)] = len(mds)
-            md = prepared[id(lp)]
+            md = mds_of[b]
             mds.append(md)
             ops.append(md.operators())
         loop_of[b] = uniq[id(lp)]
@@ -873,13 +976,13 @@ def _simulate_group(loops, where_idx, prepared, dt, r, s, record, signals, modes
     z0 = np.zeros((B, nz))
     modes = np.empty(B, dtype=np.int64)
     for b in range(B):
-        w0, modes[b] = _initial_state(mds[loop_of[b]], loops[b], r[b, 0], s[b, 0])
+        w0, modes[b] = _initial_state(mds[loop_of[b]], loops[b], R[b, 0])
         z0[b] = w0[:nz]
 
     plain = [name for name in record if name != "elevator_rate"]
     want_rate = "elevator_rate" in record
     # signal rows over w (B, nw, n_plain [+ 5 rate rows, one per mode])
-    rows = [_signal_rows(loops[b], record) for b in range(B)]
+    rows = [_signal_rows(loops[b], record, p) for b in range(B)]
     if want_rate:
         rate = [np.nan_to_num(mds[loop_of[b]].eq.omega[:, nz - 1, :]).T for b in range(B)]
         rows = [np.hstack([rows[b], rate[b]]) for b in range(B)]
@@ -887,18 +990,22 @@ def _simulate_group(loops, where_idx, prepared, dt, r, s, record, signals, modes
     npl = len(plain)
     contiguous = bool(np.all(np.diff(where_idx) == 1))
     rows_of = slice(int(where_idx[0]), int(where_idx[-1]) + 1) if contiguous else where_idx
+    lo = np.array([lp.actuator.pos_min for lp in loops])[:, None]
+    hi = np.array([lp.actuator.pos_max for lp in loops])[:, None]
 
     def flush(k0: int, k1: int, W: np.ndarray, M: np.ndarray) -> None:
-        W[:, :, nz] = r[:, k0:k1]
-        W[:, :, nz + 1] = s[:, k0:k1]
-        W[:, :, nz + 2] = 1.0
+        W[:, :, nz:nz + nr] = R[:, k0:k1]
+        W[:, :, nz + nr] = 1.0
         modes_out[rows_of, k0:k1] = M
         # one product per signal: a signal's rounding does not depend on which others are recorded
         for j, name in enumerate(plain):
-            signals[name][rows_of, k0:k1] = np.matmul(W, rows[:, :, j:j + 1])[:, :, 0]
+            y = np.matmul(W, rows[:, :, j:j + 1])[:, :, 0]
+            if name == "elevator":  # rounding never takes the deflection past its limits
+                y = np.clip(y, lo, hi)
+            signals[name][rows_of, k0:k1] = y
         if want_rate:
             Y = np.matmul(W, rows[:, :, npl:])
             sel = np.take_along_axis(Y, M[:, :, None].astype(np.intp), axis=2)
             signals["elevator_rate"][rows_of, k0:k1] = sel[:, :, 0]
 
-    _march(ops, modes, loop_of, mds, z0, np.ascontiguousarray(r.T), np.ascontiguousarray(s.T), dt, flush)
+    _march(ops, modes, loop_of, mds, z0, np.ascontiguousarray(R.transpose(1, 0, 2)), events, dt, flush)

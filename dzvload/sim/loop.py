@@ -113,6 +113,41 @@ class Controller:
         """Number of controller states nc."""
         return self.A.shape[0]
 
+    def with_prefilter(self, num, den) -> "Controller":
+        """This controller with a rational filter ``N(s)/D(s)`` on its reference input.
+
+        The filter (a structural filter of Fig. 6b, ahead of the SAS/CAS) becomes part of
+        the controller: its states come first, ``xf' = Af xf + bf r``, and the controller
+        sees ``cf xf + df r`` where it saw ``r``. The filter starts at rest (zero state).
+        Its realisation is scipy's controllable canonical form, balanced by a diagonal
+        similarity (``scipy.linalg.matrix_balance``).
+
+        Parameters
+        ----------
+        num, den : sequence of float
+            Coefficients in descending powers of s; proper (``len(num) <= len(den)``).
+        """
+        import scipy.linalg
+        import scipy.signal
+
+        if len(num) > len(den):
+            raise InputError("prefilter", (tuple(num), tuple(den)), "a proper transfer function (degree of num <= den)")
+        Af, bf, cf, df = (np.atleast_2d(np.asarray(x, dtype=float)) for x in scipy.signal.tf2ss(num, den))
+        nf = Af.shape[0]
+        if nf:
+            _, (scale, _perm) = scipy.linalg.matrix_balance(Af, permute=False, separate=True)
+            Af = Af * scale[None, :] / scale[:, None]
+            bf = bf / scale[:, None]
+            cf = cf * scale[None, :]
+        nc, nm = self.n_states, len(self.measured)
+        br, by = self.B[:, :1], self.B[:, 1:]
+        dr, dy = self.D[:, :1], self.D[:, 1:]
+        A = np.block([[Af, np.zeros((nf, nc))], [br @ cf, self.A]])
+        B = np.block([[bf, np.zeros((nf, nm))], [br @ df, by]])
+        C = np.hstack([dr @ cf, self.C])
+        D = np.hstack([dr @ df, dy])
+        return Controller(A, B, C, D, self.measured, f"{self.name}+prefilter" if self.name else "prefilter")
+
 
 def _gain(value, where: str) -> float:
     try:
@@ -291,6 +326,20 @@ class ClosedLoop:
             Ac=ctrl.A, bcr=ctrl.B[:, 0].copy(), Bcy=ctrl.B[:, 1:],
             kx=Dcy @ Cm, kxc=ctrl.C[0].copy(), kdelta=float(Dcy @ dm), dcr=float(ctrl.D[0, 0]),
         )
+
+    def with_prefilter(self, num, den) -> "ClosedLoop":
+        """The loop with a rational filter ``N(s)/D(s)`` ahead of its controller (:meth:`Controller.with_prefilter`).
+
+        The engine then steps the filter exactly with the loop: a structural filter's
+        output enters the loop exact between samples. Memoised per filter (same
+        coefficients, same loop object), so its realisations are computed once.
+        """
+        key = ("prefilter", tuple(float(x) for x in num), tuple(float(x) for x in den))
+        got = self._cache.get(key)
+        if got is None:
+            got = ClosedLoop(self.plant, self.controller.with_prefilter(num, den), self.actuator, self.input, self.label)
+            self._cache[key] = got
+        return got
 
     def linear_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The loop with every actuator limit removed, from ``r`` to ``[y; delta; c]``.

@@ -220,11 +220,12 @@ class ModalModes(_EquationView):
     nf: np.ndarray          # (5,) functionals used (2, or 3 in the linear mode for tau = 0)
     c_row: np.ndarray       # (nw,) c with delta taken from the state, over zeta
     G: np.ndarray           # (5, nd, ne) base input columns of e
-    GN: np.ndarray          # (5, nd, ne) G @ N
-    Gc: np.ndarray          # (5, nl, ne) G, GN and u in complex form (to_complex)
-    GNc: np.ndarray
+    GN: np.ndarray          # (5, p + 1, nd, ne) G @ N^j, j = 0 .. p
+    Gc: np.ndarray          # (5, nl, ne) G, G N^j and u in complex form (to_complex)
+    GNc: np.ndarray         # (5, p + 1, nl, ne)
     uc: np.ndarray          # (5, nl)
     N: np.ndarray           # (5, ne, ne)
+    Npow: np.ndarray        # (5, p + 1, ne, ne) N^j / j!: e(h) = sum_j h^j Npow[j] e
     corr: np.ndarray        # (5,) bool: rank-one term present
     u: np.ndarray           # (5, nd)
     v: np.ndarray           # (5, nw)
@@ -240,10 +241,6 @@ class ModalModes(_EquationView):
     U: list                 # per mode (rank, nd) correction columns (transposed)
     W: list                 # per mode (rank, nw) correction rows
     out_rows: np.ndarray | None = None  # (p, nw) every plant output over zeta (memoised)
-
-    @property
-    def nw(self) -> int:
-        return self.eq.nz + 3
 
     @property
     def ranks(self) -> list[int]:
@@ -280,13 +277,18 @@ class ModalModes(_EquationView):
             new_e = self.E[m] @ e
         else:
             L = self.series[m]
-            P = phi_table(self.lam * h, 2 if L is None else max(2, L.shape[0] + 1))
-            qc = P[0] * to_complex(q, npair) + (h * P[1]) * (self.Gc[m] @ e) + (h * h * P[2]) * (self.GNc[m] @ e)
+            nj = self.GN.shape[1]  # p + 1 input terms
+            P = phi_table(self.lam * h, nj if L is None else max(nj, L.shape[0] + 1))
+            qc = P[0] * to_complex(q, npair)
+            for j in range(nj):  # h^(j+1) phi_(j+1)(Lambda h) G N^j e
+                qc = qc + (h ** (j + 1) * P[j + 1]) * (self.GNc[m, j] @ e)
             if L is not None:
                 hk = (L @ w) * h ** np.arange(1, L.shape[0] + 1)
                 qc += (hk @ P[1:L.shape[0] + 1]) * self.uc[m]
             new_q = to_real(qc, npair)
-            new_e = e + h * (self.N[m] @ e)
+            new_e = e.copy()
+            for j in range(1, nj):
+                new_e = new_e + h ** j * (self.Npow[m, j] @ e)
             if not np.isnan(self.snap[m]):
                 new_e[0] = self.snap[m]
         out = np.concatenate([new_q, new_e])
@@ -387,23 +389,24 @@ def rank_one_radius_bound(loop: ClosedLoop) -> float | None:
     return float(np.abs(lam).max()) + worst
 
 
-def realise(loop: ClosedLoop, dt: float) -> ModalModes | None:
-    """The modal realisation of a loop for the step ``dt`` [s], or None (dense fallback).
+def realise(loop: ClosedLoop, dt: float, p: int = 1) -> ModalModes | None:
+    """The modal realisation of a loop for the step ``dt`` [s] and a reference of degree *p*, or None.
 
-    Memoised on the loop (the basis for good, the step data for the last ``dt``). The
-    caller has checked stability and ``dt`` (:func:`dzvload.sim.engine.check_loop`).
+    None means no modal form (the engine uses the dense one). Memoised on the loop (the
+    basis for good, the step data for the last ``dt``). The caller has checked stability
+    and ``dt`` (:func:`dzvload.sim.engine.check_loop`).
     """
-    got = loop._cache.get("modal")
+    got = loop._cache.get(("modal", p))
     if got is not None and (got is False or got.dt == dt):
         return got or None
     with _blas_single(loop.n_states):
-        md = _build(loop, dt)
-    loop._cache["modal"] = md if md is not None else False
+        md = _build(loop, dt, p)
+    loop._cache[("modal", p)] = md if md is not None else False
     return md
 
 
-def _build(loop: ClosedLoop, dt: float) -> ModalModes | None:
-    eq = _equations(loop)
+def _build(loop: ClosedLoop, dt: float, p: int = 1) -> ModalModes | None:
+    eq = _equations(loop, p)
     nz, nw = eq.nz, eq.nw
     nd = _n_dynamic(eq)
     ne = nw - nd
@@ -444,17 +447,24 @@ def _build(loop: ClosedLoop, dt: float) -> ModalModes | None:
         else:
             base[:nd] -= np.outer(u[m], v[m])  # add the linear mode's feedback: dynamics F
             if eq.alg[m] is not None:  # saturated: delta held at the limit
-                snap[m] = float(eq.alg[m][nz + 2])
+                snap[m] = float(eq.alg[m][eq.j1])
         if np.any(base[nd:, :nd]):  # pragma: no cover - structure of the equations
             raise RuntimeError("exogenous rows depend on the state (internal error)")
         N[m] = base[nd:, nd:]
-        if np.any(N[m] @ N[m]):  # pragma: no cover - structure of the equations
-            raise RuntimeError("exogenous dynamics are not nilpotent of order 2 (internal error)")
+        if np.any(np.linalg.matrix_power(N[m], p + 1)):  # pragma: no cover - structure of the equations
+            raise RuntimeError(f"exogenous dynamics are not nilpotent of order {p + 1} (internal error)")
         G[m] = Vinv @ base[:nd, nd:]
         if corr[m]:
             u[m] = Vinv @ u[m]
             v[m] = to_modal(v[m])
-    GN = G @ N
+    GN = np.zeros((5, p + 1, nd, ne))
+    Npow = np.zeros((5, p + 1, ne, ne))
+    for m in range(5):
+        Nj = np.eye(ne)
+        for j in range(p + 1):
+            GN[m, j] = G[m] @ Nj
+            Npow[m, j] = Nj / math.factorial(j)
+            Nj = Nj @ N[m]
     frow = np.zeros((5, 3, nw))
     nf = np.full(5, 2)
     ejd = np.eye(nw)[jd]
@@ -476,8 +486,13 @@ def _build(loop: ClosedLoop, dt: float) -> ModalModes | None:
     for m in range(5):
         if not eq.reach[m]:
             continue
-        psi[m] = (block_apply(dt * phi[1], G[m], npair) + block_apply(dt * dt * phi[2], GN[m], npair)).T
-        E[m] = np.eye(ne) + dt * N[m]
+        acc = block_apply(dt * phi[1], GN[m, 0], npair)
+        for j in range(1, p + 1):
+            acc = acc + block_apply(dt ** (j + 1) * phi[j + 1], GN[m, j], npair)
+        psi[m] = acc.T
+        E[m] = np.eye(ne)
+        for j in range(1, p + 1):
+            E[m] = E[m] + dt ** j * Npow[m, j]
         if not np.isnan(snap[m]):
             E[m, 0] = 0.0
             E[m, 0, ne - 1] = snap[m]
@@ -491,7 +506,8 @@ def _build(loop: ClosedLoop, dt: float) -> ModalModes | None:
 
     return ModalModes(
         eq=eq, dt=dt, nd=nd, npair=npair, lam=lam_rep, V=V, Vinv=Vinv, kappa=kappa, gco=eq.gco(dt),
-        frow=frow, nf=nf, c_row=to_modal(eq.c_dyn), G=G, GN=GN, Gc=cplx(G), GNc=cplx(GN), uc=cplx(u), N=N,
+        frow=frow, nf=nf, c_row=to_modal(eq.c_dyn), G=G, GN=GN, Gc=cplx(G),
+        GNc=np.stack([[to_complex(x, npair) for x in GN[m]] for m in range(5)]), uc=cplx(u), N=N, Npow=Npow,
         corr=corr, u=u, v=v, series=series,
         snap=snap, alg_row=alg_row, alpha=alpha, beta=beta, areal=areal, psi=psi, E=E, U=Us, W=Ws,
     )
@@ -537,42 +553,61 @@ def _correction(lam, npair, G, N, u, v, P, dt):
 
 
 # ------------------------------------------------------------------ group driver
-def _plant_rows(md: ModalModes, loop: ClosedLoop, names: list[str]) -> np.ndarray:
-    """``(len(names), nw)`` rows over ``zeta`` of recorded plant outputs.
+#: Largest trajectory buffers of the chunks of cases in work at once [bytes] (plant outputs are formed per chunk).
+TRAJ_BYTES = 64 * 2**20
 
-    All outputs are transformed together once (memoised) and then selected, so a row
-    does not depend on which others are recorded (a matrix product's rounding can
-    depend on its row count).
+
+def threads() -> int:
+    """Threads the compiled kernel runs in: ``DZVLOAD_THREADS``, else the cores this process may use.
+
+    Cases are independent and each is computed the same way on any thread, so the result
+    does not depend on this number. Worker processes of a sweep use 1 (they already take a
+    core each).
+    """
+    import os
+
+    env = os.environ.get("DZVLOAD_THREADS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            return 1
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _all_output_rows(md: ModalModes, loop: ClosedLoop) -> np.ndarray:
+    """``(p, nw)`` every plant output of the loop as rows over ``zeta`` (memoised).
+
+    All outputs are formed in one product and the recorded ones selected, so a recorded
+    signal does not depend on which others are recorded.
     """
     if md.out_rows is None:
         P = loop.parts
         n, nz = P.A.shape[0], md.nz
         rows = np.zeros((P.C.shape[0], md.nw))
         rows[:, :n], rows[:, nz - 1] = P.C, P.d
-        md.out_rows = md.to_modal(rows)
-    return md.out_rows[[loop.outputs.index(name) for name in names]]
+        md.out_rows = np.ascontiguousarray(md.to_modal(rows))
+    return md.out_rows
 
 
-def _padded(n: int) -> int:
-    """Rows of the kernel's output block: *n* rounded up to a multiple of 4 (at least 4)."""
-    return max(4, -(-n // 4) * 4)
-
-
-def kernel_data(loops: list, mds: list, plant: list[str]):
+def kernel_data(loops: list, mds: list):
     """The compiled kernel's per-loop arrays (:class:`dzvload.sim._kernel.KData`), padded.
 
     Parameters
     ----------
     loops, mds : list
-        Distinct loops of one state size and their :class:`ModalModes`.
-    plant : list of str
-        Recorded plant outputs (rows ``orow``).
+        Distinct loops of one state size and reference degree, and their :class:`ModalModes`.
     """
     from dzvload.sim._kernel import KData
 
     L = len(mds)
     nz, nw = mds[0].nz, mds[0].nw
     ng = mds[0].gco.shape[1]
+    nj = mds[0].GN.shape[1]
+    nemax = max(md.nw - md.nd for md in mds)
     npmax = max(1, max(md.npair for md in mds))
     nrmax = max(1, max(md.nd - 2 * md.npair for md in mds))
     nlmax = max(1, max(md.lam.size for md in mds))
@@ -580,19 +615,22 @@ def kernel_data(loops: list, mds: list, plant: list[str]):
     pmax = max(1, max(max(0 if S is None else S.shape[0] for S in md.series) for md in mds))
     d = dict(
         nd=np.array([md.nd for md in mds], dtype=np.int64), npair=np.array([md.npair for md in mds], dtype=np.int64),
+        jr=np.full(L, nz, dtype=np.int64),
         al=np.zeros((L, npmax)), be=np.zeros((L, npmax)), ar=np.zeros((L, nrmax)),
-        psi=np.zeros((L, 5, 4, nz)), psi_on=np.zeros((L, 5, 4), dtype=np.bool_), E=np.zeros((L, 5, 4, 4)),
+        psi=np.zeros((L, 5, nemax, nz)), psi_on=np.zeros((L, 5, nemax), dtype=np.bool_),
+        E=np.zeros((L, 5, nemax, nemax)),
         alg_on=np.zeros(L, dtype=np.bool_), alg_row=np.zeros((L, nw)),
         rank=np.zeros((L, 5), dtype=np.int64), U=np.zeros((L, 5, rmax, nz)), W=np.zeros((L, 5, rmax, nw)),
         frow=np.zeros((L, 5, 3, nw)), nf=np.zeros((L, 5), dtype=np.int64), gco=np.zeros((L, 5, ng, 4)),
         rco=np.zeros((L, 5, 4)), nxt=np.zeros((L, 5, ng), dtype=np.int64),
-        lam=np.zeros((L, nlmax), dtype=complex), Gc=np.zeros((L, 5, 4, nlmax), dtype=complex),
-        GNc=np.zeros((L, 5, 4, nlmax), dtype=complex), uc=np.zeros((L, 5, nlmax), dtype=complex),
-        N=np.zeros((L, 5, 4, 4)), v=np.zeros((L, 5, nw)), ser=np.zeros((L, 5, pmax, nw)),
+        lam=np.zeros((L, nlmax), dtype=complex), Gc=np.zeros((L, 5, nemax, nlmax), dtype=complex),
+        GNc=np.zeros((L, 5, nj, nemax, nlmax), dtype=complex), uc=np.zeros((L, 5, nlmax), dtype=complex),
+        Npow=np.zeros((L, 5, nj, nemax, nemax)), v=np.zeros((L, 5, nw)), ser=np.zeros((L, 5, pmax, nw)),
         p=np.zeros((L, 5), dtype=np.int64), snap_on=np.zeros((L, 5), dtype=np.bool_), snap=np.zeros((L, 5)),
-        orow=np.zeros((L, _padded(len(plant)), nw)),
+        lo=np.array([lp.actuator.pos_min for lp in loops], dtype=float),
+        hi=np.array([lp.actuator.pos_max for lp in loops], dtype=float),
     )
-    for i, (lp, md) in enumerate(zip(loops, mds)):
+    for i, md in enumerate(mds):
         nd, npair, ne, nl = md.nd, md.npair, md.nw - md.nd, md.lam.size
         d["al"][i, :npair], d["be"][i, :npair] = md.alpha, md.beta
         d["ar"][i, : nd - 2 * npair] = md.areal
@@ -617,9 +655,9 @@ def kernel_data(loops: list, mds: list, plant: list[str]):
             d["rco"][i, m] = md.eq.rco[m]
             d["nxt"][i, m] = np.maximum(md.nxt[m], 0)  # -1 (never left) only pads never-violated guards
             d["Gc"][i, m, :ne, :nl] = md.Gc[m].T
-            d["GNc"][i, m, :ne, :nl] = md.GNc[m].T
+            d["GNc"][i, m, :, :ne, :nl] = md.GNc[m].transpose(0, 2, 1)
             d["uc"][i, m, :nl] = md.uc[m]
-            d["N"][i, m, :ne, :ne] = md.N[m]
+            d["Npow"][i, m, :, :ne, :ne] = md.Npow[m]
             d["v"][i, m] = md.v[m]
             if md.series[m] is not None:
                 p = md.series[m].shape[0]
@@ -628,13 +666,31 @@ def kernel_data(loops: list, mds: list, plant: list[str]):
             if not np.isnan(md.snap[m]):
                 d["snap_on"][i, m] = True
                 d["snap"][i, m] = md.snap[m]
-        if plant:
-            d["orow"][i, : len(plant)] = _plant_rows(md, lp, plant)
     return KData(**d)
 
 
-def simulate_group(loops, mds, where_idx, dt, ref, record, store, modes_out) -> None:
-    """Simulate loops of one state size with their modal realisations (compiled kernel).
+def _events_csr(events: dict, B: int, nr: int):
+    """The breakpoints of ``events[k] = {b: [(u, derivs)]}`` per case in time order (CSR arrays)."""
+    per_case: list[list] = [[] for _ in range(B)]
+    for k in sorted(events):
+        for b, evs in events[k].items():
+            per_case[b].extend((k, u, e) for u, e in evs)
+    counts = np.array([len(x) for x in per_case], dtype=np.int64)
+    ev_off = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    flat = [ev for x in per_case for ev in x]
+    ev_k = np.array([ev[0] for ev in flat], dtype=np.int64)
+    ev_u = np.array([ev[1] for ev in flat], dtype=float)
+    ev_e = np.array([ev[2] for ev in flat], dtype=float).reshape(len(flat), nr)
+    return ev_off, ev_k, ev_u, ev_e
+
+
+def simulate_group(loops, mds, where_idx, dt, R, events, record, store, modes_out) -> None:
+    """Simulate loops of one state size and reference degree with their modal realisations (compiled kernel).
+
+    The kernel steps every case and writes the actuator signals; the plant outputs are
+    formed afterwards from the cases' state trajectories, all outputs of a loop in one
+    matrix product per case (single-threaded BLAS), a chunk of cases at a time
+    (:data:`TRAJ_BYTES`).
 
     Parameters
     ----------
@@ -643,11 +699,12 @@ def simulate_group(loops, mds, where_idx, dt, ref, record, store, modes_out) -> 
     mds : list of ModalModes
         Their realisations.
     where_idx : ndarray of int, shape (B_g,)
-        Rows of the cases in ``ref``, ``store`` and ``modes_out``.
+        Rows of the cases in ``store`` and ``modes_out``.
     dt : float
         Time step [s].
-    ref : ndarray, shape (B, N)
-        References of all cases.
+    R, events
+        The group's references on the step grid (``dzvload.sim.engine._reference_table``):
+        ``R`` (B_g, N, p + 1), ``events[k] = {b: [(u, derivs), ...]}``.
     record : list of str
         Recorded signals, the order of ``store``'s first axis.
     store : ndarray, shape (len(record), B, N)
@@ -657,7 +714,7 @@ def simulate_group(loops, mds, where_idx, dt, ref, record, store, modes_out) -> 
     """
     from dzvload.sim import _kernel
 
-    B = len(loops)
+    B, N = len(loops), R.shape[1]
     uniq: dict[int, int] = {}
     loop_of = np.empty(B, dtype=np.int64)
     ulp, umd = [], []
@@ -668,16 +725,40 @@ def simulate_group(loops, mds, where_idx, dt, ref, record, store, modes_out) -> 
             umd.append(md)
         loop_of[b] = uniq[id(lp)]
     plant = [name for name in record if name not in ("elevator", "elevator_rate", "elevator_cmd")]
-    pslot = np.full(_padded(len(plant)), -1, dtype=np.int64)
-    pslot[: len(plant)] = [record.index(name) for name in plant]
     act_slot = np.array([record.index(s) if s in record else -1 for s in ("elevator", "elevator_rate", "elevator_cmd")],
                         dtype=np.int64)
-    data = kernel_data(ulp, umd, plant)
-    Z = np.zeros((B, umd[0].nw))
+    data = kernel_data(ulp, umd)
+    nw = umd[0].nw
+    ev_off, ev_k, ev_u, ev_e = _events_csr(events, B, R.shape[2])
+    Z = np.zeros((B, nw))
     mode = np.empty(B, dtype=np.int64)
     for b in range(B):
-        row = where_idx[b]
-        s0 = (ref[row, 1] - ref[row, 0]) / dt
-        Z[b], mode[b] = _initial_state(umd[loop_of[b]], loops[b], ref[row, 0], s0)
-    _kernel.march(data, np.arange(B, dtype=np.int64), Z, mode, loop_of, np.asarray(where_idx, dtype=np.int64),
-                  np.ascontiguousarray(ref), dt, GUARD_TOL, pslot.size if plant else 0, pslot, act_slot, store, modes_out)
+        Z[b], mode[b] = _initial_state(umd[loop_of[b]], loops[b], R[b, 0])
+    rows = np.asarray(where_idx, dtype=np.int64)
+    R = np.ascontiguousarray(R)
+    cols = {id(lp): [lp.outputs.index(name) for name in plant] for lp in ulp}
+    slots = [record.index(name) for name in plant]
+    out_rows = [_all_output_rows(md, lp) for lp, md in zip(ulp, umd)]
+    n_threads = max(1, min(threads(), B))
+    size = max(1, min(-(-B // n_threads), TRAJ_BYTES // max(1, N * nw * 8 * n_threads)))
+    chunks = [np.arange(c0, min(B, c0 + size), dtype=np.int64) for c0 in range(0, B, size)]
+
+    def work(my_chunks) -> None:
+        traj = np.empty((size, N, nw)) if plant else np.zeros((1, 0, nw))
+        for cases in my_chunks:
+            _kernel.march(data, cases, Z, mode, loop_of, rows, R, ev_off, ev_k, ev_u, ev_e, dt, GUARD_TOL, act_slot,
+                          store, modes_out, traj)
+            for j, b in enumerate(cases if plant else ()):
+                Y = out_rows[loop_of[b]] @ traj[j].T  # (p, N): every plant output, one row each
+                for s, c in zip(slots, cols[id(loops[b])]):
+                    store[s, rows[b]] = Y[c]
+
+    with _blas_single(nw):  # the output products: one BLAS thread each
+        if n_threads == 1:
+            work(chunks)
+        else:  # the kernel releases the GIL: cases are independent, the result is the same
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(n_threads) as pool:
+                for f in [pool.submit(work, chunks[i::n_threads]) for i in range(n_threads)]:
+                    f.result()

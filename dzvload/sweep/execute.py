@@ -57,7 +57,7 @@ DEFAULT_CHUNK_CASES = 2000
 _SKIP_MASS_CASES = ("average",)
 #: Signals stored by default besides the study's loads and delay signals.
 _DEFAULT_EXTRA_SIGNALS = ("eta_z_law",)
-_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "DZVLOAD_THREADS")
 
 
 # =============================================================================== plan
@@ -414,16 +414,6 @@ def _resolve_study_point(nominal: Any, study: Any, base_dir: Path, study_vals: M
     if sections & {"actuator", "simulation"}:
         res.mass_cases = [dataclasses.replace(mc) for mc in res.mass_cases]  # modes are re-assigned by the check
         runner.check_time_step(new, res.mass_cases, res.controllers)
-    elif "controllers" in sections:
-        spd, dt = new.simulation.samples_per_delay, new.simulation.dt_s
-        for c in res.controllers:
-            d = runner.min_delay(c.element) if c.element is not None else None
-            if d is not None and dt > d / spd:
-                raise SimulationError(
-                    "simulation.dt_s", dt,
-                    f"a time step <= {d / spd:.4g} s: {spd:g} samples in the shortest delay ({d:.4g} s) of {c.where} ({c.label}) "
-                    f"at sweep point {dict(study_vals)}",
-                )
     return res
 
 
@@ -513,7 +503,7 @@ def _feedforward(res: Any, cache: dict) -> dict[str, np.ndarray]:
 
 def _simulate_block(points: list[_Point], ff_cache: dict) -> list[Any]:
     """One batched engine call for the stable cases of a block; a RunOutput per point."""
-    from dzvload.runner import RunOutput
+    from dzvload.runner import RunOutput, engine_input
     from dzvload.sim import simulate
 
     groups: dict[tuple, list[int]] = {}
@@ -524,18 +514,21 @@ def _simulate_block(points: list[_Point], ff_cache: dict) -> list[Any]:
             groups.setdefault(sig, []).append(i)
     outs: list[Any] = [None] * len(points)
     for idx in groups.values():
-        keys, loops, refs = [], [], []
+        keys, loops, refs, recorded = [], [], [], []
         for i in idx:
             r = points[i].res
             ff = _feedforward(r, ff_cache)
+            shaped: dict = {}
             for mc in r.mass_cases:
                 for c in r.controllers:
                     keys.append((i, mc.id, c.label))
-                    loops.append(mc.loop)
-                    refs.append(ff[c.label])
+                    loop, ref = engine_input(mc.loop, c.element, r.time, r.pilot, shaped)
+                    loops.append(loop)
+                    refs.append(ref)
+                    recorded.append(ff[c.label])
         r0 = points[idx[0]].res
         try:
-            sim = simulate(loops, r0.time, np.vstack(refs), record=r0.simulated, method=r0.study.simulation.engine)
+            sim = simulate(loops, r0.time, refs, record=r0.simulated, method=r0.study.simulation.engine)
         except SimulationError as exc:
             pts = sorted({k[0] for k in keys})
             raise SimulationError(exc.where, exc.value, f"{exc.allowed} (in a block of sweep points {pts[0]}..{pts[-1]})") from None
@@ -545,7 +538,7 @@ def _simulate_block(points: list[_Point], ff_cache: dict) -> list[Any]:
                 outs[i] = RunOutput(time=np.asarray(sim.time, dtype=float), signals={})
             sig = {name: np.asarray(sim.signals[name][b], dtype=float) for name in r.simulated}
             sig["pilot"] = r.pilot
-            sig["feedforward"] = refs[b]
+            sig["feedforward"] = recorded[b]
             outs[i].signals[(mcid, label)] = sig
     return outs
 
@@ -656,35 +649,38 @@ def _local_results(plan: SweepPlan, chunks: list[int], jobs: int, max_restarts: 
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
+    from dzvload.sweep.guard import die_with_parent
+
     todo = list(chunks)
     restarts = 0
     ctx = mp.get_context("spawn")
     while todo:
-        with _single_threaded_blas():
-            pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx)
+        with _single_threaded_blas():  # workers die with this process, whatever kills it
+            pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx,
+                                       initializer=die_with_parent, initargs=(os.getpid(),))
         try:
             futs = {pool.submit(_run_chunk_task, plan, c): c for c in todo}
             broken = False
-            try:
-                for f in as_completed(futs):
-                    try:
+            for f in as_completed(futs):
+                try:
+                    res = f.result()
+                except BrokenProcessPool:
+                    broken = True
+                    break
+                todo.remove(res[0])
+                yield res
+            if broken:  # chunks that finished before the pool broke are results too
+                for f in futs:
+                    if futs[f] in todo and f.done() and not f.cancelled() and f.exception() is None:
                         res = f.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        break
-                    todo.remove(res[0])
-                    yield res
-                if broken:  # chunks that finished before the pool broke are results too
-                    for f in futs:
-                        if futs[f] in todo and f.done() and not f.cancelled() and f.exception() is None:
-                            res = f.result()
-                            todo.remove(res[0])
-                            yield res
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
-        except BaseException:
+                        todo.remove(res[0])
+                        yield res
+        except BaseException:  # an interrupt, an error, or the consumer closing the iterator
             pool.shutdown(wait=False, cancel_futures=True)
+            for proc in mp.active_children():  # the running chunks stop now, not when they end
+                proc.terminate()
             raise
+        pool.shutdown(wait=True, cancel_futures=True)
         if todo:
             restarts += 1
             if restarts > max_restarts:
@@ -734,7 +730,9 @@ def dask_client(scheduler: str | None = None, scheduler_file: str | None = None,
     if workers is not None:
         if workers < 1:
             raise InputError("--workers", workers, "at least 1 worker")
-        kw = dict(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        # each worker dies with this process, whatever kills it (dzvload.sweep.guard)
+        kw = dict(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                  preload=["dzvload.sweep.guard"])
         kw.update(cluster_kwargs)
         with _single_threaded_blas():
             cluster = LocalCluster(**kw)
@@ -849,12 +847,13 @@ def run_sweep(
             it = _dask_results(plan, todo, client)
         else:
             it = _local_results(plan, todo, jobs or os.cpu_count() or 1, max_restarts)
-        for chunk, table, secs in it:
-            store.write_chunk(chunk, table)
-            computed.append(chunk)
-            compute += secs
-            if on_chunk is not None:
-                on_chunk(chunk, len(done) + len(computed), plan.n_chunks)
+        with contextlib.closing(it):  # an interrupt here stops the workers (the iterator's cleanup)
+            for chunk, table, secs in it:
+                store.write_chunk(chunk, table)
+                computed.append(chunk)
+                compute += secs
+                if on_chunk is not None:
+                    on_chunk(chunk, len(done) + len(computed), plan.n_chunks)
     summ = SweepSummary(
         out_dir=Path(out_dir), n_points=plan.n_points, n_chunks=plan.n_chunks, n_cases=plan.n_cases,
         computed=computed, skipped=sorted(done), elapsed=time.perf_counter() - t0, compute=compute, n_steps=plan.n_steps,

@@ -170,22 +170,30 @@ class ResultStore:
         design : pandas.DataFrame
             Design table (index ``point``).
         overwrite : bool
-            Delete results of a different sweep instead of refusing.
+            Replace a directory that holds anything else (another sweep, a run result, files
+            dzvload did not write) instead of refusing (:mod:`dzvload.outputs`).
 
         Returns
         -------
         dict
             The manifest in force.
         """
+        from dzvload import outputs
         from dzvload.errors import InputError
 
-        old = self.read_manifest()
+        state = outputs.check(self.root, "sweep", overwrite)  # the ownership rule of dzvload.outputs
+        old = self.read_manifest() if state == "sweep" else None
+        if state not in ("missing", "empty") and (state != "sweep" or outputs.describe(self.root)[1]):
+            outputs.clear(self.root)  # --overwrite of another kind of result or foreign content
+            old = None
         if old is not None and old.get("key") != manifest["key"]:
             if not overwrite:
                 raise InputError(
-                    "--output", str(self.root), "an empty directory or one holding the same sweep (same study, sweep and chunking); use --overwrite to replace it"
+                    "--output", str(self.root), "",
+                    message=f"--output: {str(self.root)!r} holds another sweep (another study, sweep or chunking) - "
+                            "a new or empty directory, or the same sweep to resume it (--overwrite replaces it)",
                 )
-            self.clear()
+            outputs.clear(self.root)
             old = None
         self.results.mkdir(parents=True, exist_ok=True)
         for tmp in self.results.glob(".chunk-*.tmp"):
@@ -197,13 +205,6 @@ class ResultStore:
         atomic_write_bytes(self.root / DESIGN, table_bytes(pa.Table.from_pandas(design.reset_index(), preserve_index=False)))
         atomic_write_bytes(self.root / MANIFEST, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
         return manifest
-
-    def clear(self) -> None:
-        """Delete the manifest, design and every chunk of this directory."""
-        for p in self.results.glob("*chunk-*"):
-            p.unlink(missing_ok=True)
-        for name in (MANIFEST, DESIGN):
-            (self.root / name).unlink(missing_ok=True)
 
     # ------------------------------------------------------------------ chunks
     def chunk_path(self, chunk: int) -> Path:

@@ -267,6 +267,7 @@ def _simulate_metric(prob: TuneProblem, elements: Sequence[Any]) -> np.ndarray:
 
     One batched engine call for all candidates, points and mass cases.
     """
+    from dzvload.runner import engine_input
     from dzvload.sim import simulate
 
     obj = prob.tune.objective
@@ -274,13 +275,14 @@ def _simulate_metric(prob: TuneProblem, elements: Sequence[Any]) -> np.ndarray:
     loops, refs, statics = [], [], []
     for el in elements:
         for r in prob.points:
-            u = r.pilot if el is None else np.asarray(el.apply(r.time, r.pilot), dtype=float)
+            shaped: dict = {}
             for mc in r.mass_cases:
-                loops.append(mc.loop)
-                refs.append(u)
+                loop, ref = engine_input(mc.loop, el, r.time, r.pilot, shaped)
+                loops.append(loop)
+                refs.append(ref)
                 statics.append(mc.static_loads.get(obj.signal, 0.0))
     r0 = prob.points[0]
-    sim = simulate(loops, r0.time, np.vstack(refs), record=[obj.signal], method=r0.study.simulation.engine)
+    sim = simulate(loops, r0.time, refs, record=[obj.signal], method=r0.study.simulation.engine)
     prob.n_sims += len(loops)
     y = sim.signals[obj.signal]
     vals = np.array([float(fn(y[b], statics[b])) for b in range(len(loops))])
