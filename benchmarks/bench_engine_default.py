@@ -109,7 +109,7 @@ def _cases(plants, tau, amplitudes_deg):
 
 def _fresh(loops):
     for lp in {id(x): x for x in loops}.values():
-        lp._cache.clear()
+        lp.memo.clear()
 
 
 def _run_default(loops, t, refs, rep):

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from common import CHAIN_STUDY, STUDY, rel_errors, subprocess_time, timed, worst
 
-from dzvload import runner
+from dzvload import run as runner
 from dzvload.sim import Actuator, ClosedLoop, simulate
 from dzvload.sim.reference import reference_simulate
 
@@ -87,7 +87,7 @@ def bench_engine(quick: bool) -> dict:
 
         def fresh(method=method):
             for lp in uniq:
-                lp._cache.clear()  # set-up included (eigen-analysis, discretisation)
+                lp.memo.clear()  # set-up included (eigen-analysis, discretisation)
             return simulate(loops, res.time, ref, record=res.simulated, method=method)
 
         t_fresh, sim = timed(fresh, rep)

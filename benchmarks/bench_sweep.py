@@ -99,6 +99,7 @@ def main(argv=None) -> int:
 
     from distributed import Client, LocalCluster
 
+    from dzvload.blas import single_thread
     from dzvload.study import load_study
     from dzvload.sweep import execute, store
 
@@ -120,7 +121,7 @@ def main(argv=None) -> int:
         scan = []
         for bp in (1, 4, 8, 16):
             pl = execute.plan(study, base, _spec(16, bp, 16))
-            with execute.one_blas_thread():
+            with single_thread():
                 execute.run_chunk(pl, 0)  # warm caches (feed-forward outputs)
                 t0 = time.perf_counter()
                 execute.run_chunk(pl, 0)

@@ -41,6 +41,21 @@ class SimulationError(DzvloadError):
     """A study that cannot be simulated as asked (unstable loop, step too coarse...)."""
 
 
+def located(cls: type, where: str, shown_value: str, allowed: str, value: Any = None) -> DzvloadError:
+    """An error of class *cls* with the one-line message ``<where>: <shown_value> - <allowed>``."""
+    return cls(where, value, allowed, message=f"{where}: {shown_value} - {allowed}")
+
+
+def relocated(exc: DzvloadError, where: str, cls: type | None = None) -> DzvloadError:
+    """An error of another module located again at a YAML path (its own ``where`` kept as detail)."""
+    cls = cls or type(exc)
+    inner = str(exc.where or "")
+    value = "invalid" if exc.value is None else shown(exc.value)
+    detail = exc.allowed or str(exc)
+    prefix = f"{inner} = " if inner and inner != where else ""
+    return cls(where, exc.value, detail, message=f"{where}: {prefix}{value} - {detail}")
+
+
 def shown(value: Any, n: int = 60) -> str:
     """A bounded ``repr``: containers cut after a few items and levels (their order kept),
     long texts cut, the whole at most *n* characters; never the repr of a huge value."""

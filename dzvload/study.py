@@ -15,7 +15,7 @@ Errors: :func:`load_study` raises :class:`dzvload.errors.InputError` with a one-
 message ``<yaml.path>: <value> - <what is allowed>``, for YAML syntax errors (with the
 line), duplicate or unknown keys (listing the allowed ones), wrong types and out-of-range
 values. Checks that need the aircraft model (signal names, stability, time step) are done
-by :func:`dzvload.runner.resolve`, with the same message format.
+by :func:`dzvload.run.resolve`, with the same message format.
 """
 
 from __future__ import annotations

@@ -17,6 +17,8 @@ import os
 
 import pytest
 
+from dzvload.blas import single_thread
+
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 #: Time limit [s] of a test marked slow (the default limit is pyproject.toml's ``timeout``).
@@ -37,13 +39,11 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def bwb_chain():
     """``(config, aircraft)`` of the packaged BWB (``dzvload.aero``), built once."""
-    from threadpoolctl import threadpool_limits
-
     from dzvload.aero import config as cfgmod
     from dzvload.aero.aircraft import build_aircraft
 
     cfg = cfgmod.load()
-    with threadpool_limits(limits=1):
+    with single_thread():
         return cfg, build_aircraft(cfg)
 
 
@@ -51,8 +51,6 @@ def bwb_chain():
 def bwb_build(bwb_chain):
     """``build(mass_case, reduce_states=None, method="spa")``: the chain's model of a mass case
     of the packaged BWB (:func:`dzvload.aero.pipeline.build_case`), each built once per session."""
-    from threadpoolctl import threadpool_limits
-
     from dzvload.aero.pipeline import build_case, select_cases
 
     cfg, ac = bwb_chain
@@ -61,7 +59,7 @@ def bwb_build(bwb_chain):
     def build(mass_case: int = 4, reduce_states: int | None = None, method: str = "spa"):
         key = (mass_case, reduce_states, method)
         if key not in built:
-            with threadpool_limits(limits=1):
+            with single_thread():
                 built[key] = build_case(ac, select_cases(cfg, mass_case)[0], reduce_states, method)
         return built[key]
 
@@ -71,12 +69,10 @@ def bwb_build(bwb_chain):
 @pytest.fixture(scope="session")
 def bwb_mc4_modes(bwb_chain):
     """``(mass case 4, its full free-free FE modal model)`` of the packaged BWB."""
-    from threadpoolctl import threadpool_limits
-
     from dzvload.aero.beam import modal_analysis
     from dzvload.aero.pipeline import select_cases
 
     cfg, ac = bwb_chain
     case = select_cases(cfg, 4)[0]
-    with threadpool_limits(limits=1):
+    with single_thread():
         return case, modal_analysis(ac.beam, case.fuel_fraction, None, cfg.modes.damping)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dzvload import runner
+from dzvload import run as runner
 from dzvload.sim.reference import reference_simulate
 
 SIGNALS = ["elevator", "q", "eta_z_law", "Fx", "Fy", "Fz", "Mx", "My", "Mz"]

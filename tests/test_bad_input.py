@@ -139,7 +139,7 @@ def test_bad_study_exit_2_one_line_nothing_written(tmp_path, capsys, name, spec,
 def test_a_delay_shorter_than_the_step_is_a_note_and_runs_exactly(tmp_path, capsys):
     """A 6 ms impulse spacing on a 5 ms grid: no error (the engine takes the shaped signal
     exactly between samples), a one-line note; the loads equal those of a 1 ms grid."""
-    from dzvload import runner
+    from dzvload import run as runner
 
     spec = {"controllers.3": {"type": "shaper_impulses", "label": "x", "amplitudes": [0.5, 0.5], "times": [0.0, 0.006]}}
     study = _write(tmp_path, spec)

@@ -92,7 +92,7 @@ def _elements():
 
 def _engine_case(loop, element, t, u):
     """(loop, reference) as the runner hands them to the engine."""
-    from dzvload.runner import engine_input
+    from dzvload.run import engine_input
 
     return engine_input(loop, element, t, u)
 

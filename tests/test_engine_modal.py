@@ -14,7 +14,8 @@ import scipy.linalg
 from test_engine_plants import make_large_plant, make_plant
 
 from dzvload.sim import MODE_NAMES, Actuator, ClosedLoop, Controller, cas, modal, sas, simulate
-from dzvload.sim.engine import _equations, check_loop
+from dzvload.sim.engine import check_loop
+from dzvload.sim.equations import equations
 from dzvload.sim.reference import reference_simulate
 
 KNOTS_T = [0.0, 0.2, 0.4, 1.2, 1.6, 2.4, 2.6, 100.0]  # push-pull, knots on the grid
@@ -134,7 +135,7 @@ def test_modal_step_maps_equal_expm_in_every_mode(tau):
     dt = 2e-3
     check_loop(loop, dt, "x")
     md = modal.realise(loop, dt)
-    eq = _equations(loop)
+    eq = equations(loop)
     rng = np.random.default_rng(0)
     nz = eq.nz
     for m in range(5):

@@ -66,7 +66,7 @@ def test_the_run_draws_every_figure_and_the_report(run):
 def test_freqresp_lines_are_plant_times_element_second_method(run):
     # |G(jw) FF(jw)| in dB with G = C (jwI - A)^-1 B + D solved here with numpy (not
     # python-control, which Plant.freqresp uses) and FF from the element.
-    from dzvload.runner import resolve_results
+    from dzvload.run import resolve_results
 
     res = resolve_results(run)
     w = np.array([1.0, 5.94, 12.5, 40.0])
@@ -86,7 +86,7 @@ def test_freqresp_lines_are_plant_times_element_second_method(run):
 def test_sensitivity_curve_vanishes_at_the_design_frequency(run):
     # A shaper designed for (5.94 rad/s, zeta 0.1) cancels that mode: V(w/w0 = 1) = 0 exactly,
     # and V = 1 (100 %) far below... at w -> 0 the residual of an unshaped mode is exp(0)|S(0)| = 1.
-    from dzvload.runner import resolve_results
+    from dzvload.run import resolve_results
 
     res = resolve_results(run)
     dzv = next(c for c in res.controllers if c.label == "DZV")

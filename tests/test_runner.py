@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from dzvload import runner
+from dzvload import run as runner
 from dzvload.report.tables import read_metrics_csv
 
 STUDY = {
@@ -176,7 +176,7 @@ def test_run_writes_files_deterministically(small, tmp_path):
 
 
 def test_output_files_content(small, tmp_path):
-    from dzvload.report.manifest import sha256_file
+    from dzvload.digests import sha256_file
     from dzvload.report.results import write_results
 
     res, out, rows, path = small

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from dzvload import runner
+from dzvload import run as runner
 from dzvload.cli import main
+from dzvload.errors import InputError
 
 # file names of the standard signals in the "user" files
 USER_NAMES = {"alpha": "AoA", "q": "pitch_rate", "theta": "pitch", "nz_cg": "nz_CG", "nz_tip_left": "nz_L",
@@ -26,11 +27,12 @@ def surrogate():
     """Mass cases 4 and 7 of the surrogate (as the runner builds them)."""
     d = {"aircraft": {"builtin": "nacre_bwb_surrogate"}, "mass_cases": [{"id": 4}, {"id": 7}],
          "controllers": CONTROLLERS, "maneuver": MANEUVER, "simulation": SIM}
+    from dzvload.models import build_mass_cases
     from dzvload.study import validate_data
 
     res = runner.resolve(validate_data(d), ".")
     out, rows = runner.run(res)
-    cases = {mc.id: runner._SURROGATE_CACHE[(None, mc.id)] for mc in res.mass_cases}
+    cases = {str(c.id): c for c in build_mass_cases(ids=[4, 7])}  # the same deterministic build
     return cases, out, rows
 
 
@@ -279,5 +281,5 @@ def test_a_multi_case_npz_runs_every_prefix(surrogate, tmp_path):
     # no mass_cases: the file's prefixes are the mass cases (gains must then come from the file or fail)
     del st["mass_cases"]
     p.write_text(yaml.safe_dump(st, sort_keys=False))
-    with pytest.raises(runner.InputError, match=r"^mass_cases: missing - mass cases with SAS gains: plant 'mc4' of aircraft.file"):
+    with pytest.raises(InputError, match=r"^mass_cases: missing - mass cases with SAS gains: plant 'mc4' of aircraft.file"):
         runner.load_and_resolve(p)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dzvload import runner
+from dzvload import run as runner
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = sorted((ROOT / "studies").glob("*.yaml"))

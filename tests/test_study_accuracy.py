@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from study_reference import SIGNALS, reference_errors, run_subset
 
-from dzvload import runner
+from dzvload import run as runner
 
 STUDY = Path(__file__).resolve().parents[1] / "studies" / "nacre_bwb_pushpull_limits.yaml"
 

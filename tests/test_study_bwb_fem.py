@@ -116,7 +116,7 @@ def _as_files_study(tmp_path, ids=("4",)):
 
 
 def test_builtin_bwb_fem_equals_the_shipped_files(tmp_path):
-    from dzvload import runner
+    from dzvload import run as runner
 
     res_f, out_f = run_subset(_as_files_study(tmp_path), controllers=("none", "DZV 2 modes"))
     res_b, out_b = run_subset(STUDY, controllers=("none", "DZV 2 modes"))

@@ -101,18 +101,18 @@ def test_reference_run_is_complete_and_consistent(case):
 
 def test_perturbation_changes_the_aircraft_and_nominal_point_is_the_plain_run(case):
     """A frequency scale of 1 reproduces `dzvload run`'s numbers exactly; other scales change them."""
-    from dzvload import runner
+    from dzvload import run as runner
 
     plan = case["plan"]
     study = plan.study
     res = runner.resolve(study, case["dir"])
     rows = runner.compute_metrics(res, runner.simulate_cases(res))
     plain = {(r["mass_case"], r["controller"], r["signal"], r["metric"]): r["value"] for r in rows}
-    pt = execute._resolve_point(res, study, case["dir"], {"controllers[DZV].omega": 5.83, "plant.modes[0].omega_scale": 1.0}, None)
+    pt = execute.resolve_sweep_point(res, study, case["dir"], {"controllers[DZV].omega": 5.83, "plant.modes[0].omega_scale": 1.0}, None)
     out = execute._simulate_block([pt], {})[0]
     again = {(r["mass_case"], r["controller"], r["signal"], r["metric"]): r["value"] for r in runner.compute_metrics(pt.res, out)}
     assert again == plain
-    pt2 = execute._resolve_point(res, study, case["dir"], {"plant.modes[0].omega_scale": 1.05}, None)
+    pt2 = execute.resolve_sweep_point(res, study, case["dir"], {"plant.modes[0].omega_scale": 1.05}, None)
     from dzvload.sweep.paths import elastic_modes
 
     el = execute.elastic_mask(res.mass_cases[0].plant, None)

@@ -65,9 +65,9 @@ def tiny(tmp_path_factory):
 
 
 def test_tune_is_reproducible_respects_the_bound_and_matches_the_runner(tiny):
-    from dzvload import runner
+    from dzvload import run as runner
     from dzvload.sweep import paths as P
-    from dzvload.sweep.execute import _resolve_point
+    from dzvload.sweep.execute import resolve_sweep_point
 
     prob = tiny["prob"]
     assert prob.paths == ["controllers[DZV].omega", "controllers[DZV].zeta"]
@@ -92,7 +92,7 @@ def test_tune_is_reproducible_respects_the_bound_and_matches_the_runner(tiny):
     nominal = runner.resolve(tuned, tiny["dir"])
     ratios = []
     for vals in prob.values:
-        pt = _resolve_point(nominal, tuned, tiny["dir"], vals, None).res
+        pt = resolve_sweep_point(nominal, tuned, tiny["dir"], vals, None).res
         rows = runner.compute_metrics(pt, runner.simulate_cases(pt))
         for r in rows:
             if r["controller"] == "DZV" and r["signal"] == "Mx" and r["metric"] == "peak_reduction" and r["mass_case"] != "average":

@@ -113,9 +113,9 @@ def build_cmd(
     Linear algebra runs on one BLAS thread, so the plants are the same from run to run
     (the balanced reduction's small Hankel singular values depend on rounding).
     """
-    from threadpoolctl import threadpool_limits
+    from dzvload.blas import single_thread
 
-    with threadpool_limits(limits=1):
+    with single_thread():
         _build(config, mass_case, reduce, method, out, sas, json_out)
 
 

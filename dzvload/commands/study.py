@@ -1,7 +1,7 @@
 """`dzvload` commands: run, validate, schema, compare (registered by :func:`register`).
 
 Exit codes: 0 ok, 1 a regression diff (``run --baseline``, ``compare``), 2 bad input.
-Heavy imports (numpy, scipy, pandas, the runner) happen inside the command functions.
+Heavy imports (numpy, scipy, pandas, the run stages) happen inside the command functions.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def run_study(
 
         old = read_results_metrics(Path(baseline), "--baseline")
 
-    from dzvload import runner
+    from dzvload import run as runner
     from dzvload.report.results import write_results
 
     timings: dict[str, float] = {}
@@ -134,9 +134,9 @@ def register(app: typer.Typer) -> None:
     @app.command("validate")
     def validate_cmd(study: str = typer.Argument(..., metavar="STUDY", help="Study YAML file.")) -> None:
         """Check a study (schema, files, signal names, loop stability, time step) without simulating."""
-        from dzvload import runner
+        from dzvload.run import load_and_resolve
 
-        res, _ = runner.load_and_resolve(study)
+        res, _ = load_and_resolve(study)
         for w in res.warnings:
             typer.echo(f"warning: {w}", err=True)
         typer.echo(

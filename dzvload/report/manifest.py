@@ -12,10 +12,8 @@ the plotting helper's output is not byte-stable).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import platform
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 LIBRARIES = ("numpy", "scipy", "numba", "control", "pydantic", "pandas", "pyyaml", "tabulate", "rainflow", "typer", "rich")
@@ -23,20 +21,6 @@ MANIFEST = "manifest.json"
 TIMINGS = "timings.json"
 #: Files of a results directory that are not byte-reproducible.
 NOT_REPRODUCIBLE = (TIMINGS,)
-
-
-def sha256_file(path: Path) -> str:
-    """SHA-256 hex digest of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def sha256_bytes(data: bytes) -> str:
-    """SHA-256 hex digest of bytes."""
-    return hashlib.sha256(data).hexdigest()
 
 
 def library_versions() -> dict[str, str]:

@@ -7,7 +7,7 @@ the figures into ``<results>/figures/``, then the self-contained ``report.html``
 ``timeseries.npz``; frequency responses, feed-forward outputs and shaper sensitivities
 need the plants and the feed-forward elements, which are re-resolved from the saved study
 (``study_resolved.json``: ``study.yaml`` validated, with absolute input paths) by
-:func:`dzvload.runner.resolve_results` (models and designs only, no simulation).
+:func:`dzvload.run.resolve_results` (models and designs only, no simulation).
 
 Figures (``NAME`` for ``dzvload plot --figure``; the paper's figure in brackets):
 
@@ -939,7 +939,7 @@ class _Context:
         return mcs[len(mcs) // 2]
 
     def resolved(self):
-        """The study re-resolved by the runner (plants, elements); FigureUnavailable if not possible."""
+        """The study re-resolved (plants, elements; :func:`dzvload.run.resolve_results`); FigureUnavailable if not possible."""
         if self._resolved is None and self._resolve_error is None:
             try:
                 self._resolved = _resolve_study(self.results)
@@ -1099,7 +1099,7 @@ def _choose_mass_cases(available: Sequence[str], wanted: Sequence[str] | None) -
 
 def _resolve_study(results: Results):
     """Re-resolve plants and feed-forward elements from the saved study (no simulation)."""
-    from dzvload.runner import resolve_results
+    from dzvload.run import resolve_results
 
     return resolve_results(results.root, check=False)
 
@@ -1176,7 +1176,7 @@ def reduction_table(results: Results, reference: str, wohler_m: float = 4.0) -> 
 
     Peak (Eq. 26; incremental or total as the study's ``metrics.peak`` says) and total
     absorbed (Eq. 27) reductions are read from ``metrics.csv``, the numbers of Tables
-    A.2/A.3. The damage-equivalent-load reductions are read from it too when the runner
+    A.2/A.3. The damage-equivalent-load reductions are read from it too when the run
     wrote ``del_reduction`` rows, and otherwise computed from the time histories
     (rainflow, Wöhler exponent *wohler_m*, ``N_eq = 1``).
 
@@ -1383,7 +1383,7 @@ def _build_controllers(ctx: _Context):
         y = ctx.results.signal(mc, c.label, "feedforward")
         if y is None:
             if computed is None:
-                from dzvload.runner import feedforward_outputs
+                from dzvload.run import feedforward_outputs
 
                 computed = feedforward_outputs(res)
             y = np.interp(t, res.time, computed[c.label])
@@ -1437,7 +1437,7 @@ def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt:
     Parameters
     ----------
     results_dir : str or Path
-        Results directory (the runner passes its temporary directory before moving it).
+        Results directory (``dzvload run`` passes its temporary directory before moving it).
     figures : iterable of str, optional
         Names from :data:`FIGURES`; default all of them. A figure asked for by name that
         cannot be drawn is an error; with the default, such a figure is left out and the
@@ -1449,8 +1449,8 @@ def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt:
         one of them for the single-mass-case figures).
     html : bool
         Write ``report.html`` (only when all figures are drawn).
-    resolved : dzvload.runner.Resolved, optional
-        The runner's resolved study of these results, to save re-resolving it from
+    resolved : dzvload.run.Resolved, optional
+        The resolved study of these results, to save re-resolving it from
         ``study_resolved.json`` (plants and elements are only read, never changed).
 
     Returns

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
+from dzvload.digests import sha256_bytes, sha256_file
 from dzvload.outputs import commit
 from dzvload.report import manifest as man
 from dzvload.report import tables
@@ -116,10 +117,10 @@ def write_results(
 
     Parameters
     ----------
-    res : dzvload.runner.Resolved
-    out : dzvload.runner.RunOutput
+    res : dzvload.run.Resolved
+    out : dzvload.run.RunOutput
     rows : list of dict
-        Tidy metrics (:func:`dzvload.runner.compute_metrics`).
+        Tidy metrics (:func:`dzvload.run.compute_metrics`).
     target : Path
         Results directory.
     study_path : Path
@@ -137,7 +138,7 @@ def write_results(
         The timings written to ``timings.json``.
     """
     from dzvload.report.words import ReportContext, build_report
-    from dzvload.runner import notch_frequency
+    from dzvload.run import notch_frequency
     from dzvload.study import with_resolved_paths
 
     st = res.study
@@ -195,11 +196,11 @@ def write_results(
         (tmp / "study.yaml").write_bytes(study_bytes)
         dump_json(tmp / "study_resolved.json", resolved_json)
         (tmp / "report.md").write_text(report_md, encoding="utf-8")
-        files = {f: man.sha256_file(tmp / f) for f in DATA_FILES}
+        files = {f: sha256_file(tmp / f) for f in DATA_FILES}
         manifest = man.build_manifest(
             study_name=name,
             study_file=Path(study_path).name,
-            study_sha256=man.sha256_bytes(study_bytes),
+            study_sha256=sha256_bytes(study_bytes),
             inputs=res.inputs,
             cases={
                 "mass_cases": len(res.mass_cases), "controllers": len(res.controllers), "cases": res.n_cases,

@@ -271,19 +271,21 @@ class ClosedLoop:
     input: str = "elevator"
     label: str = ""
     parts: LoopParts = field(init=False, repr=False)
-    #: Engine-private memo (eigen-analysis, discretisations); filled by dzvload.sim.engine.
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    #: Memo of the simulation layer (equations, eigen-analysis, realisations per time step
+    #: and reference degree, filtered variants of this loop); the loop is immutable, so what
+    #: is computed from it once stays valid.
+    memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "parts", self._build_parts())
-        self._cache["outputs"] = tuple(str(o) for o in self.plant.outputs)
+        self.memo["outputs"] = tuple(str(o) for o in self.plant.outputs)
 
     @property
     def outputs(self) -> tuple[str, ...]:
         """The plant's output names (as when the loop was built)."""
-        got = self._cache.get("outputs")
+        got = self.memo.get("outputs")
         if got is None:
-            got = self._cache["outputs"] = tuple(str(o) for o in self.plant.outputs)
+            got = self.memo["outputs"] = tuple(str(o) for o in self.plant.outputs)
         return got
 
     @property
@@ -335,11 +337,26 @@ class ClosedLoop:
         coefficients, same loop object), so its realisations are computed once.
         """
         key = ("prefilter", tuple(float(x) for x in num), tuple(float(x) for x in den))
-        got = self._cache.get(key)
+        got = self.memo.get(key)
         if got is None:
             got = ClosedLoop(self.plant, self.controller.with_prefilter(num, den), self.actuator, self.input, self.label)
-            self._cache[key] = got
+            self.memo[key] = got
         return got
+
+    def modes(self) -> list[tuple[float, float]]:
+        """Oscillatory modes of the loop with no actuator limit active: ``(omega [rad/s], zeta)``, sorted.
+
+        One per complex pole pair (imaginary part > 1e-9) of :meth:`linear_matrices`.
+        """
+        F = self.linear_matrices()[0]
+        lam = np.linalg.eigvals(F) if F.size else np.zeros(0, complex)
+        out = []
+        for z in lam:
+            if z.imag > 1e-9:
+                w = abs(z)
+                out.append((float(w), float(-z.real / w)))
+        out.sort()
+        return out
 
     def linear_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The loop with every actuator limit removed, from ``r`` to ``[y; delta; c]``.

@@ -51,18 +51,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dzvload.sim.engine import (
-    GUARD_TOL,
-    LIN,
-    ClosedLoop,
-    _blas_single,
-    _Equations,
-    _equations,
-    _EquationView,
-    _initial_state,
-    _linear_eig,
-    _n_dynamic,
-)
+from dzvload.blas import single_thread
+from dzvload.sim.equations import GUARD_TOL, LIN, EquationView, ModeEquations, equations, linear_eig, n_dynamic
+from dzvload.sim.events import initial_state
+from dzvload.sim.loop import ClosedLoop
 
 #: Largest accepted 1-norm condition number of the real eigenvector basis.
 KAPPA_MAX = 1e8
@@ -198,7 +190,7 @@ def real_eigenbasis(F: np.ndarray, lam: np.ndarray, Vc: np.ndarray):
 
 # ------------------------------------------------------------------ realisation
 @dataclass
-class ModalModes(_EquationView):
+class ModalModes(EquationView):
     """Modal realisation of one loop for a step ``dt`` (module docstring).
 
     Offers the interface of the engine's event handling (``advance``, ``gvals``,
@@ -207,7 +199,7 @@ class ModalModes(_EquationView):
     ``delta`` as the engine's ``w``), and the full-step arrays of the compiled kernel.
     """
 
-    eq: _Equations
+    eq: ModeEquations
     dt: float
     nd: int                 # modal coordinates
     npair: int
@@ -260,7 +252,7 @@ class ModalModes(_EquationView):
         """``zeta`` from the engine's ``w``."""
         return np.concatenate([self.Vinv @ w[: self.nd], w[self.nd:]])
 
-    # -- event-handling interface (engine._redo_step, _settle, _initial_mode)
+    # -- event-handling interface (dzvload.sim.events)
     def advance(self, m: int, h: float, w: np.ndarray, full: bool = False) -> np.ndarray:
         """``zeta`` after a sub-step ``h`` [s] in mode ``m`` (``full``: the precomputed step)."""
         nd, npair = self.nd, self.npair
@@ -336,24 +328,24 @@ class ModalModes(_EquationView):
 
 def _basis(loop: ClosedLoop):
     """:func:`real_eigenbasis` of the loop's linear-mode dynamics (memoised), or None."""
-    got = loop._cache.get("real_basis")
+    got = loop.memo.get("real_basis")
     if got is None:
-        eq = _equations(loop)
-        nd = _n_dynamic(eq)
-        lam, Vc = _linear_eig(loop)
-        with _blas_single(nd):
+        eq = equations(loop)
+        nd = n_dynamic(eq)
+        lam, Vc = linear_eig(loop)
+        with single_thread(nd):
             got = real_eigenbasis(eq.omega[LIN, :nd, :nd], lam, Vc) if nd else None
-        loop._cache["real_basis"] = got if got is not None else False
+        loop.memo["real_basis"] = got if got is not None else False
     return got or None
 
 
-def _rank_one(eq: _Equations, loop: ClosedLoop, m: int) -> tuple[np.ndarray, np.ndarray]:
+def _rank_one(eq: ModeEquations, loop: ClosedLoop, m: int) -> tuple[np.ndarray, np.ndarray]:
     """The rank-one term ``u v^T`` of mode ``m`` (not the linear one) in the engine's coordinates.
 
     Returns ``u`` over the ``nd`` dynamic states and ``v`` over ``w`` (module docstring).
     """
     nz = eq.nz
-    nd = _n_dynamic(eq)
+    nd = n_dynamic(eq)
     jd = nz - 1
     if not eq.ideal:
         u = np.zeros(nd)
@@ -376,8 +368,8 @@ def rank_one_radius_bound(loop: ClosedLoop) -> float | None:
     if basis is None:
         return None
     lam, V, Vinv, npair, _ = basis
-    eq = _equations(loop)
-    nd = _n_dynamic(eq)
+    eq = equations(loop)
+    nd = n_dynamic(eq)
     worst = 0.0
     for m in range(1, 5):
         if not eq.reach[m]:
@@ -396,19 +388,19 @@ def realise(loop: ClosedLoop, dt: float, p: int = 1) -> ModalModes | None:
     basis for good, the step data for the last ``dt``). The caller has checked stability
     and ``dt`` (:func:`dzvload.sim.engine.check_loop`).
     """
-    got = loop._cache.get(("modal", p))
+    got = loop.memo.get(("modal", p))
     if got is not None and (got is False or got.dt == dt):
         return got or None
-    with _blas_single(loop.n_states):
+    with single_thread(loop.n_states):
         md = _build(loop, dt, p)
-    loop._cache[("modal", p)] = md if md is not None else False
+    loop.memo[("modal", p)] = md if md is not None else False
     return md
 
 
 def _build(loop: ClosedLoop, dt: float, p: int = 1) -> ModalModes | None:
-    eq = _equations(loop, p)
+    eq = equations(loop, p)
     nz, nw = eq.nz, eq.nw
-    nd = _n_dynamic(eq)
+    nd = n_dynamic(eq)
     ne = nw - nd
     jd = nz - 1
     Om = eq.omega
@@ -703,7 +695,7 @@ def simulate_group(loops, mds, where_idx, dt, R, events, record, store, modes_ou
     dt : float
         Time step [s].
     R, events
-        The group's references on the step grid (``dzvload.sim.engine._reference_table``):
+        The group's references on the step grid (``dzvload.sim.engine.reference_table``):
         ``R`` (B_g, N, p + 1), ``events[k] = {b: [(u, derivs), ...]}``.
     record : list of str
         Recorded signals, the order of ``store``'s first axis.
@@ -733,7 +725,7 @@ def simulate_group(loops, mds, where_idx, dt, R, events, record, store, modes_ou
     Z = np.zeros((B, nw))
     mode = np.empty(B, dtype=np.int64)
     for b in range(B):
-        Z[b], mode[b] = _initial_state(umd[loop_of[b]], loops[b], R[b, 0])
+        Z[b], mode[b] = initial_state(umd[loop_of[b]], loops[b], R[b, 0])
     rows = np.asarray(where_idx, dtype=np.int64)
     R = np.ascontiguousarray(R)
     cols = {id(lp): [lp.outputs.index(name) for name in plant] for lp in ulp}
@@ -753,7 +745,7 @@ def simulate_group(loops, mds, where_idx, dt, R, events, record, store, modes_ou
                 for s, c in zip(slots, cols[id(loops[b])]):
                     store[s, rows[b]] = Y[c]
 
-    with _blas_single(nw):  # the output products: one BLAS thread each
+    with single_thread(nw):  # the output products: one BLAS thread each
         if n_threads == 1:
             work(chunks)
         else:  # the kernel releases the GIL: cases are independent, the result is the same

@@ -44,6 +44,7 @@ from typing import Any, Callable, Iterator, Mapping, Optional, Sequence
 import numpy as np
 import pandas as pd
 
+from dzvload.blas import single_thread, workers_single_threaded
 from dzvload.errors import DzvloadError, InputError, ModelError, SimulationError
 from dzvload.sweep import paths as P
 from dzvload.sweep.sampling import design as make_design
@@ -53,11 +54,10 @@ from dzvload.sweep.store import ResultStore, rows_table
 #: Default number of cases per chunk, when the study does not set ``sweep.chunk_points``
 #: (see benchmarks/sweep_results.json: large enough that scheduling costs < 2 % of a chunk).
 DEFAULT_CHUNK_CASES = 2000
-#: Metrics the runner computes that are not stored per case (they are averages).
+#: Metrics of a run that are not stored per case (they are averages).
 _SKIP_MASS_CASES = ("average",)
 #: Signals stored by default besides the study's loads and delay signals.
 _DEFAULT_EXTRA_SIGNALS = ("eta_z_law",)
-_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "DZVLOAD_THREADS")
 
 
 # =============================================================================== plan
@@ -80,7 +80,7 @@ class SweepPlan:
     chunk_points : int
         Sweep points per chunk.
     signals, metrics : tuple of str
-        Stored signals and metrics (empty ``metrics``: every metric of the runner).
+        Stored signals and metrics (empty ``metrics``: every metric of a run).
     cases_per_point : int
         Mass cases x controllers.
     n_steps : int
@@ -90,7 +90,7 @@ class SweepPlan:
     study_key : str
         SHA-256 of the study alone (workers cache its resolution under it).
     nominal : Resolved or None
-        The runner's resolution of the nominal study, shipped to the workers with the plan
+        The nominal study resolved (:func:`dzvload.run.resolve`), shipped to the workers with the plan
         (about 0.2 MB for the paper study) so that no worker builds the aircraft again.
     """
 
@@ -233,7 +233,7 @@ def plan(
     SweepPlan
     """
     from dzvload import __version__
-    from dzvload.runner import resolve
+    from dzvload.run import resolve
 
     if spec is None:
         spec = getattr(study, "sweep", None)
@@ -244,7 +244,7 @@ def plan(
     signals = tuple(signals or spec.signals or default_signals(study))
     metrics = tuple(metrics or spec.metrics or ())
     study = _with_record(study, signals)
-    with one_blas_thread():
+    with single_thread():
         nominal = resolve(study, Path(base_dir))
     design = make_design(spec)
     first = {p: float(design[p].iloc[0]) for p in [q.path for q in spec.parameters]}
@@ -256,8 +256,8 @@ def plan(
                 P.set_path(study.model_dump(mode="json"), prm.path, first[prm.path])
         except DzvloadError as exc:
             raise InputError(f"sweep.parameters[{i}].path", prm.path, exc.allowed or str(exc)) from None
-    with one_blas_thread():
-        _resolve_point(nominal, study, Path(base_dir), first, spec.elastic_states)  # point 0 must resolve
+    with single_thread():
+        resolve_sweep_point(nominal, study, Path(base_dir), first, spec.elastic_states)  # point 0 must resolve
     cases_per_point = len(nominal.mass_cases) * len(nominal.controllers)
     bp = spec.batch_points
     cp = chunk_points or spec.chunk_points
@@ -366,69 +366,34 @@ def perturb_plant(plant: Any, pert: P.PlantPerturbation, elastic_states: str | N
 
 @dataclass
 class _Point:
-    """One sweep point resolved: a runner ``Resolved`` and the rows of unstable cases."""
+    """One sweep point resolved: a :class:`dzvload.run.Resolved` and the rows of unstable cases."""
 
     res: Any
     unstable: list[dict[str, Any]] = field(default_factory=list)
 
 
-# ----------------------------------------------------------------- runner adapter
-# The runner resolves a whole study; a sweep point that changes only a controller, the
-# manoeuvre or the actuator must not rebuild the aircraft (seconds per point). These thin
-# wrappers are the only places that reach into the runner's private builders; they are
-# what the sweep needs the runner to expose publicly.
-
-
-#: Study sections a sweep point can change without rebuilding the aircraft models.
-_INCREMENTAL = ("controllers", "maneuver", "actuator", "simulation")
-
-
-def _resolve_study_point(nominal: Any, study: Any, base_dir: Path, study_vals: Mapping[str, float]) -> Any:
-    """The runner's resolved study for a point that sets study fields.
-
-    Building the aircraft is by far the most expensive part of :func:`dzvload.runner.resolve`,
-    so a point that changes only controllers, the manoeuvre, the actuator or the time grid
-    reuses the nominal plants and rebuilds only what depends on the changed sections (with
-    the runner's own builders and checks); any other section is resolved in full.
-    """
-    from dzvload import runner
+def resolve_study_point(nominal: Any, study: Any, base_dir: Path, study_vals: Mapping[str, float]) -> Any:
+    """The resolved study of a point that sets study fields (:func:`dzvload.run.resolve_point`:
+    a point that changes only controllers, the manoeuvre, the actuator or the time grid
+    reuses the nominal plants)."""
+    from dzvload.run import resolve_point
 
     new = P.apply_study_values(study, study_vals)
-    sections = {P.parse_path(p)[0] for p in study_vals}
-    if not sections <= set(_INCREMENTAL):
-        return runner.resolve(new, base_dir)
-    res = dataclasses.replace(nominal, study=new)
-    if "controllers" in sections:
-        res.controllers = runner.build_controllers(new)
-    if sections & {"maneuver", "simulation"}:
-        res.time = runner.time_grid(new.simulation)
-        res.pilot = runner.pilot_signal(new, res.time, base_dir, [])
-    if "actuator" in sections:
-        from dzvload.sim import ClosedLoop
-
-        act = runner.build_actuator(new)
-        res.mass_cases = [
-            dataclasses.replace(mc, loop=ClosedLoop(mc.plant, mc.loop.controller, act, input=mc.loop.input, label=mc.loop.label))
-            for mc in res.mass_cases
-        ]
-    if sections & {"actuator", "simulation"}:
-        res.mass_cases = [dataclasses.replace(mc) for mc in res.mass_cases]  # modes are re-assigned by the check
-        runner.check_time_step(new, res.mass_cases, res.controllers)
-    return res
+    return resolve_point(nominal, new, base_dir, {P.parse_path(p)[0] for p in study_vals})
 
 
 def _stability(loop: Any, name: str) -> float | None:
     """Largest real part [1/s] of an unstable loop (actuator unlimited), None when stable."""
-    from dzvload.sim import engine
+    from dzvload.sim import check_stable
 
     try:
-        engine.check_stable(loop, name)
+        check_stable(loop, name)
     except SimulationError as exc:
         return float(exc.value)
     return None
 
 
-def _resolve_point(nominal: Any, study: Any, base_dir: Path, values: Mapping[str, float], elastic_states: str | None) -> _Point:
+def resolve_sweep_point(nominal: Any, study: Any, base_dir: Path, values: Mapping[str, float], elastic_states: str | None) -> _Point:
     """Resolve one sweep point: study fields set and re-resolved, then the plants perturbed.
 
     A mass case whose perturbed closed loop is unstable is not simulated: it gets a row
@@ -437,7 +402,7 @@ def _resolve_point(nominal: Any, study: Any, base_dir: Path, values: Mapping[str
     from dzvload.sim import ClosedLoop
 
     study_vals = {p: v for p, v in values.items() if not P.is_plant_path(p)}
-    res = _resolve_study_point(nominal, study, base_dir, study_vals) if study_vals else nominal
+    res = resolve_study_point(nominal, study, base_dir, study_vals) if study_vals else nominal
     pert = P.plant_perturbation(values)
     if pert.is_identity:
         return _Point(res)
@@ -464,7 +429,7 @@ _FF_CACHE_SIZE = 256
 
 def _nominal(key: str, study: Any, base_dir: str, shipped: Any = None) -> Any:
     """The nominal resolved study: shipped with the plan, else resolved once per process."""
-    from dzvload.runner import resolve
+    from dzvload.run import resolve
 
     if shipped is not None:
         return shipped
@@ -479,9 +444,9 @@ def _feedforward(res: Any, cache: dict) -> dict[str, np.ndarray]:
     """Each controller's output for the pilot signal, reusing the outputs of unchanged elements.
 
     The cache key is the controller's spec, the time grid and the pilot signal (by content);
-    a new element is applied by the runner.
+    a new element is applied by :func:`dzvload.run.feedforward_outputs`.
     """
-    from dzvload.runner import feedforward_outputs
+    from dzvload.run import feedforward_outputs
 
     out: dict[str, np.ndarray] = {}
     missing = []
@@ -503,7 +468,7 @@ def _feedforward(res: Any, cache: dict) -> dict[str, np.ndarray]:
 
 def _simulate_block(points: list[_Point], ff_cache: dict) -> list[Any]:
     """One batched engine call for the stable cases of a block; a RunOutput per point."""
-    from dzvload.runner import RunOutput, engine_input
+    from dzvload.run import RunOutput, engine_input
     from dzvload.sim import simulate
 
     groups: dict[tuple, list[int]] = {}
@@ -558,7 +523,7 @@ def run_chunk(plan: SweepPlan, chunk: int) -> Any:
     pyarrow.Table
         The chunk's rows (see :mod:`dzvload.sweep.store`).
     """
-    from dzvload.runner import compute_metrics
+    from dzvload.run import compute_metrics
 
     base = Path(plan.base_dir)
     nominal = _nominal(plan.study_key, plan.study, plan.base_dir, plan.nominal)
@@ -579,7 +544,7 @@ def run_chunk(plan: SweepPlan, chunk: int) -> Any:
         resolved = []
         for pt in pts:
             values = {p: float(plan.design[p].iat[pt]) for p in paths}
-            resolved.append(_resolve_point(nominal, plan.study, base, values, plan.spec.elastic_states))
+            resolved.append(resolve_sweep_point(nominal, plan.study, base, values, plan.spec.elastic_states))
         outs = _simulate_block(resolved, ff_cache)
         for pt, rp, out in zip(pts, resolved, outs):
             rows = compute_metrics(rp.res, out) if out is not None else []
@@ -599,44 +564,15 @@ def run_chunk(plan: SweepPlan, chunk: int) -> Any:
     return rows_table(cols, paths)
 
 
-def one_blas_thread():
-    """Context: one BLAS/LAPACK thread (:func:`threadpoolctl.threadpool_limits`).
-
-    The engine works on many small dense matrices (matrix exponentials, eigenvalues of
-    ~20 x 20 loops); a multi-threaded OpenBLAS makes each call orders of magnitude slower
-    on a loaded 2-core machine (measured: expm of 13 x 13, 17 ms with 2 threads, 17 us
-    with 1). Parallelism comes from the worker processes instead.
-    """
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1)
-
-
 def _run_chunk_task(plan: SweepPlan, chunk: int) -> tuple[int, Any, float]:
     """Task body for the executors: (chunk, table, compute seconds)."""
     t0 = time.perf_counter()
-    with one_blas_thread():
+    with single_thread():
         table = run_chunk(plan, chunk)
     return chunk, table, time.perf_counter() - t0
 
 
 # ============================================================================ executors
-
-
-@contextlib.contextmanager
-def _single_threaded_blas() -> Iterator[None]:
-    """Spawned workers inherit one BLAS/OpenMP thread each (restored afterwards)."""
-    old = {k: os.environ.get(k) for k in _THREAD_ENV}
-    for k in _THREAD_ENV:
-        os.environ.setdefault(k, "1")
-    try:
-        yield
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def _local_results(plan: SweepPlan, chunks: list[int], jobs: int, max_restarts: int) -> Iterator[tuple[int, Any, float]]:
@@ -655,7 +591,7 @@ def _local_results(plan: SweepPlan, chunks: list[int], jobs: int, max_restarts: 
     restarts = 0
     ctx = mp.get_context("spawn")
     while todo:
-        with _single_threaded_blas():  # workers die with this process, whatever kills it
+        with workers_single_threaded():  # workers die with this process, whatever kills it
             pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx,
                                        initializer=die_with_parent, initargs=(os.getpid(),))
         try:
@@ -734,7 +670,7 @@ def dask_client(scheduler: str | None = None, scheduler_file: str | None = None,
         kw = dict(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                   preload=["dzvload.sweep.guard"])
         kw.update(cluster_kwargs)
-        with _single_threaded_blas():
+        with workers_single_threaded():
             cluster = LocalCluster(**kw)
         try:
             with Client(cluster) as client:

@@ -87,7 +87,7 @@ def parse_path(path: str) -> list[str | int]:
     return out
 
 
-def _select(items: list, token: str | int, where: str) -> int:
+def select(items: list, token: str | int, where: str) -> int:
     """Index of the list element named by *token* (an int or ``"[name]"``)."""
     if isinstance(token, int):
         if not 0 <= token < len(items):
@@ -134,7 +134,7 @@ def set_path(data: Any, path: str, value: float) -> Any:
     for k, tok in enumerate(tokens):
         last = k == len(tokens) - 1
         if isinstance(node, list):
-            key = _select(node, tok, path)
+            key = select(node, tok, path)
         elif isinstance(node, Mapping) and isinstance(tok, str) and not tok.startswith("["):
             if tok not in node and not (k == len(tokens) - 1 and k > 0 and tokens[k - 1] == "params"):
                 raise InputError(path, None, f"a field of the study; {'.'.join(map(str, tokens[:k])) or 'the study'} has {sorted(node)}")

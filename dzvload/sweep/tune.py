@@ -45,7 +45,7 @@ from dzvload.sweep.spec import SweepSpec, TuneSpec
 
 
 def _metric_fn(name: str) -> Callable[[np.ndarray, float], np.ndarray]:
-    """The objective metric: runner metric name -> function of (response, static load)."""
+    """The objective metric: metric name (as in metrics.csv) -> function of (response, static load)."""
     from dzvload import metrics as M
 
     table = {
@@ -123,7 +123,7 @@ class TuneProblem:
     x_study : ndarray
         The study's own values of the design variables.
     points : list
-        Per sweep point: the runner's resolved study (reference + tuned controller).
+        Per sweep point: the resolved study (reference + tuned controller).
     values : list of dict
         Per sweep point: swept path -> value.
     baseline : ndarray, shape (n_points, n_mass)
@@ -156,7 +156,7 @@ def _get_path(data: Any, path: str) -> Any:
     node = data
     for tok in P.parse_path(path):
         if isinstance(node, list):
-            node = node[P._select(node, tok, path)]
+            node = node[P.select(node, tok, path)]
         else:
             if tok not in node:
                 raise InputError(path, None, "a field of the study")
@@ -182,8 +182,9 @@ def setup(study: Any, base_dir: str | Path, spec: SweepSpec | None = None, tune:
     -------
     TuneProblem
     """
-    from dzvload.runner import resolve
-    from dzvload.sweep.execute import _resolve_point, one_blas_thread
+    from dzvload.blas import single_thread
+    from dzvload.run import resolve
+    from dzvload.sweep.execute import resolve_sweep_point
 
     base_dir = Path(base_dir)
     spec = spec if spec is not None else getattr(study, "sweep", None)
@@ -219,7 +220,7 @@ def setup(study: Any, base_dir: str | Path, spec: SweepSpec | None = None, tune:
         if lab is not None and lab != tune.controller and lab in labels:
             continue  # a swept field of a controller that is not tuned does not affect J
         sweep_paths.append((prm.path, p))
-    with one_blas_thread():
+    with single_thread():
         nominal = resolve(reduced, base_dir)
     if obj.signal not in [str(o) for o in nominal.mass_cases[0].plant.outputs]:
         raise InputError("sweep.tune.objective.signal", obj.signal, f"a plant output: {', '.join(map(str, nominal.mass_cases[0].plant.outputs))}")
@@ -228,7 +229,7 @@ def setup(study: Any, base_dir: str | Path, spec: SweepSpec | None = None, tune:
     points, values = [], []
     for k in range(len(des)):
         vals = {p: float(des[orig].iat[k]) for orig, p in sweep_paths}
-        pt = _resolve_point(nominal, reduced, base_dir, vals, spec.elastic_states)
+        pt = resolve_sweep_point(nominal, reduced, base_dir, vals, spec.elastic_states)
         if pt.unstable:
             raise SimulationError("sweep.parameters", vals, "perturbations that keep every closed loop stable (tuning needs every case)")
         points.append(pt.res)
@@ -237,7 +238,7 @@ def setup(study: Any, base_dir: str | Path, spec: SweepSpec | None = None, tune:
         study=reduced, base_dir=base_dir, tune=tune, paths=paths, bounds=[(v.low, v.high) for v in tune.variables],
         x_study=x_study, points=points, values=values, baseline=np.zeros((len(points), len(nominal.mass_cases))),
     )
-    with one_blas_thread():
+    with single_thread():
         prob.baseline = _simulate_metric(prob, [None])[0]
     return prob
 
@@ -247,7 +248,7 @@ def setup(study: Any, base_dir: str | Path, spec: SweepSpec | None = None, tune:
 
 def _element(prob: TuneProblem, x: Sequence[float]) -> Any:
     """The tuned controller's feed-forward element for design vector *x*."""
-    from dzvload.runner import checked_element
+    from dzvload.run import checked_element
 
     data = prob.study.model_dump(mode="json")
     for p, v in zip(prob.paths, x):
@@ -267,7 +268,7 @@ def _simulate_metric(prob: TuneProblem, elements: Sequence[Any]) -> np.ndarray:
 
     One batched engine call for all candidates, points and mass cases.
     """
-    from dzvload.runner import engine_input
+    from dzvload.run import engine_input
     from dzvload.sim import simulate
 
     obj = prob.tune.objective
@@ -430,9 +431,9 @@ def tune(prob: TuneProblem, seed: int | None = None, progress: Optional[Callable
     -------
     TuneResult
     """
-    from dzvload.sweep.execute import one_blas_thread
+    from dzvload.blas import single_thread
 
-    with one_blas_thread():
+    with single_thread():
         return _tune(prob, seed, progress)
 
 

@@ -1,0 +1,60 @@
+"""One way to keep BLAS/LAPACK single-threaded: in this process, and in the workers it starts.
+
+dzvload's linear algebra works on many small dense matrices (eigen-decompositions and
+exponentials of loops of a few dozen to a few hundred states, the aeroelastic chain's
+balanced reduction). Multi-threaded OpenBLAS gains little there on an idle machine and
+loses a lot on a busy one (measured on the shared 2-core machine: ``eigvals`` of a
+210 x 210 matrix 25 ms on one thread, 0.2-3 s on two; an 18 x 18 ``expm`` 25x slower), and
+single-threaded the results do not depend on the machine's core count (the chain's small
+Hankel singular values depend on rounding). Parallelism comes from the engine's own
+threads and from worker processes instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from typing import Iterator
+
+#: Environment variables that set the BLAS/OpenMP threads of a new process, and the
+#: engine's kernel threads (:func:`dzvload.sim.modal.threads`).
+THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "DZVLOAD_THREADS")
+
+_CONTROLLER: list = []  # threadpoolctl's controller, made on first use (its import inspects the libraries)
+
+
+@contextlib.contextmanager
+def single_thread(n: int = 0) -> Iterator[None]:
+    """Context: one BLAS/LAPACK and OpenMP thread in this process (threadpoolctl).
+
+    Parameters
+    ----------
+    n : int
+        Order of the matrices handled inside (documentation; every order is limited).
+    """
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER.append(ThreadpoolController())
+    limits = _CONTROLLER[0].limit(limits=1)
+    try:
+        yield
+    finally:
+        limits.restore_original_limits()
+
+
+@contextlib.contextmanager
+def workers_single_threaded() -> Iterator[None]:
+    """Context: processes started inside inherit one BLAS/OpenMP thread and one kernel
+    thread each (:data:`THREAD_ENV`, set where the user has not set them; restored after)."""
+    old = {k: os.environ.get(k) for k in THREAD_ENV}
+    for k in THREAD_ENV:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
