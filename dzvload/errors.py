@@ -41,6 +41,21 @@ class SimulationError(DzvloadError):
     """A study that cannot be simulated as asked (unstable loop, step too coarse...)."""
 
 
+def number(where: str, value: Any) -> float:
+    """*value* as a finite float, or an :class:`InputError` at *where* (booleans are no numbers)."""
+    import math
+
+    if isinstance(value, bool):
+        raise InputError(where, value, "a number")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(where, value, "a number") from None
+    if not math.isfinite(x):
+        raise InputError(where, value, "a finite number")
+    return x
+
+
 def located(cls: type, where: str, shown_value: str, allowed: str, value: Any = None) -> DzvloadError:
     """An error of class *cls* with the one-line message ``<where>: <shown_value> - <allowed>``."""
     return cls(where, value, allowed, message=f"{where}: {shown_value} - {allowed}")

@@ -31,9 +31,10 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from dzvload.errors import InputError
-from dzvload.shapers.base import _check_signal, params_text
-from dzvload.shapers.registry import DCGainWarning, _number
+from dzvload.errors import InputError, number
+from dzvload.piecewise import check_samples
+from dzvload.shapers.base import params_text
+from dzvload.shapers.registry import DCGainWarning
 
 __all__ = ["Filter", "butterworth", "bessel", "notch", "from_tf", "identity", "design", "DCGainWarning",
            "BESSEL_NORMS", "FILTER_TYPES"]
@@ -44,7 +45,7 @@ _DC_TOL = 1e-6
 
 
 def _positive(where: str, value: Any, unit: str = "rad/s") -> float:
-    x = _number(where, value)
+    x = number(where, value)
     if x <= 0:
         raise InputError(where, value, f"{where.lstrip('-')} > 0 [{unit}]")
     return x
@@ -266,7 +267,7 @@ class Filter:
         numpy.ndarray, shape (..., n)
             Output; a constant input gives ``dc_gain`` times that constant.
         """
-        t, u = _check_signal(t, u)
+        t, u = check_samples(t, u)
         if self.order == 0:
             return u * self.dc_gain
         shape = u.shape
@@ -490,8 +491,8 @@ def from_tf(num: Sequence[float], den: Sequence[float], name: Optional[str] = No
         When ``N(0)/D(0)`` differs from 1 by more than 1e-6 (Eq. 25 as printed: 5.94).
     """
     try:
-        n = [_number("num", c) for c in num]
-        d = [_number("den", c) for c in den]
+        n = [number("num", c) for c in num]
+        d = [number("den", c) for c in den]
     except TypeError:
         raise InputError("num", num, "sequences of numbers") from None
     n = list(np.trim_zeros(np.asarray(n, dtype=float), "f")) or [0.0]

@@ -11,12 +11,30 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from dzvload.errors import InputError
 
-__all__ = ["PiecewisePolynomial", "taylor_shift"]
+__all__ = ["PiecewisePolynomial", "check_samples", "taylor_shift"]
+
+
+def check_samples(t: Any, u: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A sampled signal as arrays, checked: ``t`` 1-D, finite and strictly increasing [s];
+    ``u`` finite with time on its last axis. Taken as straight lines between samples and at
+    rest at ``u[..., 0]`` before ``t[0]`` by every feed-forward element."""
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise InputError("t", t.shape, "a 1-D time grid [s] with at least one sample")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise InputError("t", None, "finite and strictly increasing [s]")
+    if u.shape[-1:] != t.shape:
+        raise InputError("u", u.shape, f"time on the last axis with {t.size} samples")
+    if not np.all(np.isfinite(u)):
+        raise InputError("u", None, "finite values")
+    return t, u
 
 
 def taylor_shift(derivs: np.ndarray, x: np.ndarray | float) -> np.ndarray:

@@ -16,7 +16,8 @@ from test_plots_fixture import CONTROLLERS, write_synthetic_results
 
 from dzvload import metrics as M
 from dzvload.errors import InputError
-from dzvload.report import plots
+from dzvload.report import figures, plots, reading
+from dzvload.report import styles as report_styles
 from dzvload.report.tables import read_metrics_csv
 
 MINI_STUDY = """\
@@ -53,7 +54,7 @@ def synthetic(tmp_path_factory):
 
 def test_the_run_draws_every_figure_and_the_report(run):
     names = sorted(p.name for p in (run / "figures").iterdir())
-    load = plots.most_oscillatory_load(plots.load_results(run), "4", "none")
+    load = plots.most_oscillatory_load(reading.load_results(run), "4", "none")
     assert names == sorted([
         "design_graph.png", "plant_freqresp.png", "freqresp.png", "controllers.png", "loads_mc1.png",
         "loads_mc4.png", f"total_absorbed_{load}_mc4.png", "rigid_body_mc4.png", "sensitivity.png",
@@ -76,8 +77,8 @@ def test_freqresp_lines_are_plant_times_element_second_method(run):
     g = np.array([(p.C[j] @ np.linalg.solve(1j * wk * np.eye(p.A.shape[0]) - p.A, p.B[:, i])) + p.D[j, i] for wk in w])
     ctrl = next(c for c in res.controllers if c.label == "DZV")
     ff = {"none": np.ones(w.shape, complex), "DZV": ctrl.element.freqresp(w)}
-    styles = plots.controller_styles(["none", "DZV"])
-    fig = plots.plot_freqresp_with_controllers(w, {mc.id: p.freqresp("elevator", "eta_z_law", w)}, ff, {}, styles)
+    styles = report_styles.controller_styles(["none", "DZV"])
+    fig = figures.plot_freqresp_with_controllers(w, {mc.id: p.freqresp("elevator", "eta_z_law", w)}, ff, {}, styles)
     lines = {ln.get_color(): ln.get_ydata() for ln in fig.axes[0].get_lines() if len(ln.get_ydata()) == len(w)}
     np.testing.assert_allclose(lines[styles["none"].color], 20 * np.log10(np.abs(g)), atol=1e-9)
     np.testing.assert_allclose(lines[styles["DZV"].color], 20 * np.log10(np.abs(g * ff["DZV"])), atol=1e-9)
@@ -93,17 +94,17 @@ def test_sensitivity_curve_vanishes_at_the_design_frequency(run):
     ratio = np.array([1e-9, 0.5, 1.0])
     v = np.asarray(dzv.element.sensitivity(ratio, omega0=5.94))
     assert v[2] == pytest.approx(0.0, abs=1e-9) and v[0] == pytest.approx(1.0, abs=1e-6)
-    styles = plots.controller_styles(["none", "DZV"])
-    fig = plots.plot_sensitivity(ratio, {"DZV": 100 * v}, styles, {"1": [0.98, 2.1]}, 5.94)
+    styles = report_styles.controller_styles(["none", "DZV"])
+    fig = figures.plot_sensitivity(ratio, {"DZV": 100 * v}, styles, {"1": [0.98, 2.1]}, 5.94)
     line = [ln for ln in fig.axes[1].get_lines() if ln.get_color() == styles["DZV"].color][0]
     assert line.get_ydata()[2] == pytest.approx(0.0, abs=1e-7)
 
 
 def test_loads_are_normalised_to_the_reference_peak(synthetic):
-    res = plots.load_results(synthetic)
+    res = reading.load_results(synthetic)
     ctx = plots._Context(res, ["4"])
-    loads = plots._need(ctx, "4", plots.LOADS)
-    fig = plots.plot_loads(res.time, loads, ctx.styles, "4")
+    loads = plots._need(ctx, "4", report_styles.LOADS)
+    fig = figures.plot_loads(res.time, loads, ctx.styles, "4")
     blue = ctx.styles["none"].color
     ref_lines = [ln for ln in fig.axes for ln in ln.get_lines() if ln.get_color() == blue]
     assert len(ref_lines) == 6
@@ -116,10 +117,10 @@ def test_loads_are_normalised_to_the_reference_peak(synthetic):
 
 def test_total_absorbed_legend_matches_metrics_csv(run):
     # Second method: the runner's metrics.csv (dzvload.metrics.total_absorbed).
-    res = plots.load_results(run)
+    res = reading.load_results(run)
     ctx = plots._Context(res, ["4"])
     hist = {c: res.signal("4", c, "My") for c in res.controllers}
-    fig = plots.plot_total_absorbed(res.time, hist, ctx.styles, "My", "4")
+    fig = figures.plot_total_absorbed(res.time, hist, ctx.styles, "My", "4")
     texts = [t.get_text() for t in fig.legends[0].get_texts()]
     df = read_metrics_csv(run / "metrics.csv")
     for c, txt in zip(res.controllers, texts):
@@ -130,7 +131,7 @@ def test_total_absorbed_legend_matches_metrics_csv(run):
 
 
 def test_reductions_panel_values_are_the_tables(run):
-    res = plots.load_results(run)
+    res = reading.load_results(run)
     table = plots.reduction_table(res, "none")
     df = read_metrics_csv(run / "metrics.csv")
     row = df[(df.mass_case == "4") & (df.controller == "DZV") & (df.signal == "Mx") & (df.metric == "absorbed_reduction")]
@@ -144,23 +145,23 @@ def test_reductions_panel_values_are_the_tables(run):
 
 
 def test_controller_colours_are_fixed_and_follow_the_paper():
-    styles = plots.controller_styles(
+    styles = report_styles.controller_styles(
         ["none", "DZV Eq. 18", "Butterworth", "Bessel", "Notch", "DZV", "custom"],
         {"none": {"type": "none"}, "DZV Eq. 18": {"type": "shaper_params"}, "DZV": {"type": "shaper", "kind": "dzv"},
          "Bessel": {"type": "tf"}, "custom": {"type": "tf"}},
     )
-    assert styles["none"].color == plots._KIND_COLOURS["none"]
-    assert styles["DZV"].color == plots._KIND_COLOURS["dzv"]  # the one labelled DZV gets the paper's red
-    assert styles["Butterworth"].color == plots._KIND_COLOURS["butterworth"]
-    assert styles["Bessel"].color == plots._KIND_COLOURS["bessel"]  # tf, recognised by its label
-    assert styles["Notch"].color == plots._KIND_COLOURS["notch"]
-    assert styles["DZV Eq. 18"].color == plots._PALETTE[0]
-    assert styles["custom"].color == plots._PALETTE[1]
+    assert styles["none"].color == report_styles.KIND_COLOURS["none"]
+    assert styles["DZV"].color == report_styles.KIND_COLOURS["dzv"]  # the one labelled DZV gets the paper's red
+    assert styles["Butterworth"].color == report_styles.KIND_COLOURS["butterworth"]
+    assert styles["Bessel"].color == report_styles.KIND_COLOURS["bessel"]  # tf, recognised by its label
+    assert styles["Notch"].color == report_styles.KIND_COLOURS["notch"]
+    assert styles["DZV Eq. 18"].color == report_styles.PALETTE[0]
+    assert styles["custom"].color == report_styles.PALETTE[1]
     assert len({s.color for s in styles.values()}) == len(styles)
 
 
 def test_same_colour_in_every_figure(synthetic):
-    res = plots.load_results(synthetic)
+    res = reading.load_results(synthetic)
     ctx = plots._Context(res, ["4"])
     f1 = plots._build_loads(ctx)[0][1]
     f2 = plots._build_rigid_body(ctx)[0][1]
@@ -174,14 +175,14 @@ def test_same_colour_in_every_figure(synthetic):
 
 def test_legend_names_the_design_parameters():
     d = {"type": "shaper", "kind": "dzv", "omega": 5.94, "zeta": 0.1, "params": {"alpha": 0.25}}
-    assert plots.describe_controller("DZV", d) == "DZV shaper, ω=5.94 rad/s, ζ=0.1, α=0.25"
+    assert report_styles.describe_controller("DZV", d) == "DZV shaper, ω=5.94 rad/s, ζ=0.1, α=0.25"
     p = {"type": "shaper_params", "A": 0.4254, "T": 0.402, "alpha": 0.25}
-    assert plots.describe_controller("Eq18", p) == "Eq18: D^α ZV shaper, A=0.4254, T=0.402 s, α=0.25"
+    assert report_styles.describe_controller("Eq18", p) == "Eq18: D^α ZV shaper, A=0.4254, T=0.402 s, α=0.25"
     tf = {"type": "tf", "num": [35.28], "den": [1.0, 10.8, 35.28]}
-    assert plots.describe_controller("B", tf) == "B: TF 35.28/(s²+10.8s+35.28)"
+    assert report_styles.describe_controller("B", tf) == "B: TF 35.28/(s²+10.8s+35.28)"
     cas = {"type": "cascade", "stages": [{**d, "omega": 5.94}, {**d, "omega": 12.58}]}
-    assert plots.describe_controller("C", cas) == "C: cascade of 2 dzv shapers, ω=5.94 and 12.58 rad/s, ζ=0.1, α=0.25"
-    assert plots.describe_controller("none", {"type": "none"}) == "none: SAS only (no feed-forward)"
+    assert report_styles.describe_controller("C", cas) == "C: cascade of 2 dzv shapers, ω=5.94 and 12.58 rad/s, ζ=0.1, α=0.25"
+    assert report_styles.describe_controller("none", {"type": "none"}) == "none: SAS only (no feed-forward)"
 
 
 def test_figures_are_byte_reproducible(run, tmp_path):
@@ -191,10 +192,10 @@ def test_figures_are_byte_reproducible(run, tmp_path):
     first = a[0].read_bytes()
     assert plots.draw_all(run, figures=["rigid_body"], mass_cases=["4"]) == a and a[0].read_bytes() == first
     data = {0.25: {"zeta": np.linspace(0, 0.9, 10), "A": np.linspace(0.3, 1, 10), "Tw0": np.linspace(5, 9, 10)}}
-    for fmt in plots.FORMATS:
-        p1 = plots.save_figure(plots.plot_design_graph(data), tmp_path / "one", fmt)
+    for fmt in figures.FORMATS:
+        p1 = figures.save_figure(figures.plot_design_graph(data), tmp_path / "one", fmt)
         b1 = p1.read_bytes()
-        p2 = plots.save_figure(plots.plot_design_graph(data), tmp_path / "one", fmt)
+        p2 = figures.save_figure(figures.plot_design_graph(data), tmp_path / "one", fmt)
         assert p2.suffix == f".{fmt}" and p2.read_bytes() == b1
     svg = (tmp_path / "one.svg").read_text()
     assert "<dc:date>" not in svg and "Matplotlib v" not in svg

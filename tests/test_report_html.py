@@ -9,7 +9,8 @@ import pytest
 from test_plots_fixture import CONTROLLERS, write_synthetic_results
 
 from dzvload.report import html as H
-from dzvload.report.plots import Drawn, controller_styles
+from dzvload.report.plots import Drawn
+from dzvload.report.styles import controller_styles
 
 # a real 1x1 PNG
 _PNG = base64.b64decode(

@@ -164,5 +164,5 @@ def test_figure_responses_are_the_sas_loop(run4):
     plant = read_npz(SHIPPED / "bwb_mc4.npz")
     ref = sas_closed_loop(plant, plant.meta["sas_gains"]).freqresp("pilot", "eta_z_law", w)
     np.testing.assert_allclose(g, ref, rtol=1e-9)
-    first = plots._loop_modes(res.mass_cases[0])[0]
+    first = res.mass_cases[0].loop.elastic_modes()[0]
     assert 0.948 * 5.94 < first < 5.94

@@ -194,7 +194,7 @@ def fit_output_rows(fit: RationalApprox, ks, q_modal, q_rows, slope_modal=None, 
     q_modal = np.asarray(q_modal, complex)
     i0 = np.flatnonzero(ks == 0.0)
     resid = q_modal - (q_modal[int(i0[0])].real[None] if len(i0) else 0.0)
-    _, cw = rfa._scales(resid)
+    _, cw = rfa.residual_scales(resid)
     scaled = replace(fit, e=fit.e * cw[None, :])
 
     def weighted(q, slope):

@@ -258,7 +258,8 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None) -> RationalApprox:
     return RationalApprox(lags_rep, a0, a1, a2, d, e, pr.dc.copy(), kind="roger")
 
 
-def _scales(resid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def residual_scales(resid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column weights ``1/sqrt(max |residual|)`` of a tabulated GAF (a floor keeps them finite)."""
     s = np.max(np.abs(resid), axis=0)
     floor = 1e-12 * max(float(s.max()), 1e-300)
     r = 1.0 / np.sqrt(np.max(s, axis=1) + floor)
@@ -298,7 +299,7 @@ def minimum_state_fit(ks, q, lags, derivative_cols=None, n_iter: int = 200, tol:
     ks, q, _ = _check(ks, q)
     lags = np.asarray(lags, float)
     pr0 = _Problem(ks, q, lags, derivative_cols)
-    rw, cw = _scales(pr0.resid)
+    rw, cw = residual_scales(pr0.resid)
     qs = q * rw[None, :, None] * cw[None, None, :]
     s0s = None if slope0 is None else np.asarray(slope0, float) * rw[:, None] * cw[None, :]
     pr = _Problem(ks, qs, lags, derivative_cols, s0s)

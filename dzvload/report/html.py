@@ -551,7 +551,7 @@ def write_report(root: Path, drawn: Sequence[Any], skipped: Mapping[str, str], s
     reference : str
         The SAS-only controller.
     """
-    from dzvload.report.plots import describe_controller
+    from dzvload.report.styles import describe_controller
 
     colors = {name: st.color for name, st in styles.items()}
     text = build_report_html(Path(root), drawn, skipped, colors, reference,

@@ -32,7 +32,7 @@ from typing import Any, Optional
 import numpy as np
 
 from dzvload.errors import InputError
-from dzvload.shapers.base import DistributedDelay, ImpulseTrain, Mode, Shaper
+from dzvload.shapers.factors import DistributedDelay, ImpulseTrain, Mode
 
 __all__ = [
     "shaper_zeros",
@@ -220,7 +220,7 @@ def factor_zeros(factor: ImpulseTrain | DistributedDelay, k: int) -> list[comple
     return list(_factor_zeros_cached(factor, int(k)))
 
 
-def shaper_zeros(shaper: Shaper, k: int = 5) -> list[complex]:
+def shaper_zeros(shaper, k: int = 5) -> list[complex]:
     """First *k* zeros of a shaper in the closed upper half plane, sorted by imaginary part.
 
     Parameters
@@ -244,7 +244,7 @@ def shaper_zeros(shaper: Shaper, k: int = 5) -> list[complex]:
     return zs[:k]
 
 
-def cancelled_modes(shaper: Shaper) -> list[Mode]:
+def cancelled_modes(shaper) -> list[Mode]:
     """Mode cancelled by the dominant (lowest, non-real) zero pair of every factor.
 
     Returns
@@ -265,7 +265,7 @@ def cancelled_modes(shaper: Shaper) -> list[Mode]:
 # ----------------------------------------------------------------------------------------
 # residual vibration
 # ----------------------------------------------------------------------------------------
-def _reference(shaper: Shaper, zeta: Optional[float], omega0: Optional[float]) -> tuple[float, float]:
+def _reference(shaper, zeta: Optional[float], omega0: Optional[float]) -> tuple[float, float]:
     if zeta is None or omega0 is None:
         mode = None
         if shaper.omega is None or shaper.zeta is None:
@@ -281,7 +281,7 @@ def _reference(shaper: Shaper, zeta: Optional[float], omega0: Optional[float]) -
     return float(zeta), float(omega0)
 
 
-def sensitivity(shaper: Shaper, w_ratio: Any, zeta: Optional[float] = None, omega0: Optional[float] = None) -> np.ndarray:
+def sensitivity(shaper, w_ratio: Any, zeta: Optional[float] = None, omega0: Optional[float] = None) -> np.ndarray:
     """Residual vibration ``V(w/w0)`` of a mode with damping *zeta* [-].
 
     Parameters
@@ -325,7 +325,7 @@ def _edge(fun, a: float, b: float) -> float:
     return 0.5 * (a + b)
 
 
-def insensitivity_band(shaper: Shaper, vtol: float = 0.05, zeta: Optional[float] = None,
+def insensitivity_band(shaper, vtol: float = 0.05, zeta: Optional[float] = None,
                        omega0: Optional[float] = None, r_max: float = 10.0) -> Optional[dict[str, Any]]:
     """Contiguous band of frequency ratios around 1 where ``V <= vtol``.
 
@@ -380,7 +380,7 @@ def insensitivity_band(shaper: Shaper, vtol: float = 0.05, zeta: Optional[float]
 # ----------------------------------------------------------------------------------------
 # description
 # ----------------------------------------------------------------------------------------
-def _factor_params(shaper: Shaper) -> tuple[Any, Any, Any]:
+def _factor_params(shaper) -> tuple[Any, Any, Any]:
     """(A, T, alpha) of a single-factor shaper (T, alpha None for lumped)."""
     if not shaper.factors:
         return None, None, None
@@ -398,7 +398,7 @@ def _zero_dicts(zs: list[complex]) -> list[dict[str, float]]:
     return [{"re": float(z.real), "im": float(z.imag)} for z in zs]
 
 
-def describe(shaper: Shaper, n_zeros: int = 5) -> dict[str, Any]:
+def describe(shaper, n_zeros: int = 5) -> dict[str, Any]:
     """JSON-able description of a shaper (what ``--json`` prints).
 
     Keys: ``type, label, omega, zeta, alpha, vtol, A, T, impulses, terms,
@@ -449,7 +449,7 @@ def _c(z: complex) -> str:
     return f"{z.real:.4f} {sign} j{abs(z.imag):.4f}" if sign else f"{z.real:.4f}"
 
 
-def datasheet(shaper: Shaper, n_zeros: int = 5, title: Optional[str] = None) -> str:
+def datasheet(shaper, n_zeros: int = 5, title: Optional[str] = None) -> str:
     """Plain-text datasheet: parameters, S(s) (Eq. 18 form), cancelled pole, zeros, band."""
     d = describe(shaper, n_zeros=n_zeros)
     lines = [title or f"Shaper: {shaper.label}"]

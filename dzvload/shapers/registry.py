@@ -6,12 +6,11 @@ and a row in :data:`SHAPERS` (Klipper ``shaper_defs.py`` pattern).
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-from dzvload.errors import InputError
+from dzvload.errors import InputError, number
 from dzvload.shapers import distributed, lumped
 from dzvload.shapers.base import DistributedDelay, ImpulseTrain, Shaper
 
@@ -21,18 +20,6 @@ __all__ = ["ParamDef", "ShaperDef", "SHAPERS", "design", "from_params", "from_im
 
 class DCGainWarning(UserWarning):
     """A feed-forward element whose steady-state gain S(0) is not 1."""
-
-
-def _number(where: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise InputError(where, value, "a number")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(where, value, "a number") from None
-    if not math.isfinite(x):
-        raise InputError(where, value, "a finite number")
-    return x
 
 
 @dataclass(frozen=True)
@@ -66,7 +53,7 @@ class ParamDef:
         return f"{self.low:g} {lo} {self.name} {hi} {self.high:g}"
 
     def check(self, value: Any) -> float:
-        x = _number(self.name, value)
+        x = number(self.name, value)
         ok_lo = x > self.low if self.open_low else x >= self.low
         ok_hi = x < self.high if self.open_high else x <= self.high
         if not (ok_lo and ok_hi):
@@ -170,10 +157,10 @@ def design(kind: str, omega: float, zeta: float, **params: Any) -> Shaper:
     row = SHAPERS.get(name)
     if row is None:
         raise InputError("type", kind, "one of " + ", ".join(SHAPERS))
-    w = _number("omega", omega)
+    w = number("omega", omega)
     if w <= 0:
         raise InputError("omega", omega, "omega > 0 [rad/s]")
-    z = _number("zeta", zeta)
+    z = number("zeta", zeta)
     if not (0.0 <= z <= row.zeta_max):
         raise InputError("zeta", zeta, row.zeta_allowed)
     known = {p.name: p for p in row.params}
@@ -211,10 +198,10 @@ def from_params(A: float, T: float, alpha: float) -> Shaper:
     Shaper
         ``kind = "params"``; use :meth:`Shaper.cancelled_mode` to see which mode it cancels.
     """
-    a = _number("A", A)
+    a = number("A", A)
     if not (0.0 <= a <= 1.0):
         raise InputError("A", A, "0 <= A <= 1")
-    t = _number("T", T)
+    t = number("T", T)
     if t <= 0:
         raise InputError("T", T, "T > 0 [s]")
     al = _alpha(alpha)
@@ -233,8 +220,8 @@ def from_impulses(amplitudes: Sequence[float], times: Sequence[float]) -> Shaper
     Warns with :class:`DCGainWarning` when the amplitudes do not sum to 1 (to 1e-9).
     """
     try:
-        amps = tuple(_number("amplitudes", a) for a in amplitudes)
-        ts = tuple(_number("times", t) for t in times)
+        amps = tuple(number("amplitudes", a) for a in amplitudes)
+        ts = tuple(number("times", t) for t in times)
     except TypeError:
         raise InputError("amplitudes", amplitudes, "sequences of numbers") from None
     if len(amps) != len(ts) or not amps:

@@ -30,6 +30,11 @@ import numpy as np
 from dzvload.errors import InputError, ModelError
 from dzvload.sim.actuator import Actuator
 
+#: Elastic modes: lightly damped oscillatory poles of a loop (zeta below this) ...
+ELASTIC_ZETA = 0.3
+#: ... above this frequency [rad/s] (phugoid and short period of a transport aircraft lie below).
+ELASTIC_MIN_OMEGA = 2.0
+
 #: Signals the engine adds to every result; a plant output may not use these names.
 ACTUATOR_SIGNALS = ("elevator", "elevator_rate", "elevator_cmd")
 
@@ -357,6 +362,31 @@ class ClosedLoop:
                 out.append((float(w), float(-z.real / w)))
         out.sort()
         return out
+
+    def elastic_modes(self, min_omega: float = ELASTIC_MIN_OMEGA, max_zeta: float = ELASTIC_ZETA) -> list[float]:
+        """Frequencies [rad/s] of the loop's elastic modes: its lightly damped oscillatory poles.
+
+        A pole pair of :meth:`modes` counts when ``zeta < max_zeta`` and ``omega >= min_omega``:
+        the phugoid is lightly damped too but slow, the short period fast enough but well
+        damped. These are the modes a feed-forward element ahead of the loop meets (the
+        paper's "original aircraft").
+        """
+        return [w for w, z in self.modes() if z < max_zeta and w >= min_omega]
+
+    def freqresp(self, w, output: str) -> np.ndarray:
+        """Frequency response [unit of *output* per unit of r] from the reference to *output*, no limit active.
+
+        Exact on the frequencies *w* [rad/s] (a linear solve of :meth:`linear_matrices` per
+        frequency); *output* is a plant output, ``elevator`` or ``elevator_cmd``.
+        """
+        a, b, c, d = self.linear_matrices()
+        names = list(self.outputs) + ["elevator", "elevator_cmd"]
+        if output not in names:
+            raise ModelError(f"{self.label or 'loop'}.outputs", output, f"one of {', '.join(names)}")
+        j = names.index(output)
+        w = np.asarray(w, dtype=float)
+        x = np.linalg.solve(1j * w[:, None, None] * np.eye(a.shape[0]) - a, np.broadcast_to(b[:, :1], (w.size,) + b[:, :1].shape))
+        return (x[:, :, 0] @ c[j]) + d[j, 0]
 
     def linear_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The loop with every actuator limit removed, from ``r`` to ``[y; delta; c]``.
