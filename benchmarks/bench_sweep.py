@@ -40,7 +40,7 @@ OUT = ROOT / "benchmarks" / "sweep_results.json"
 
 
 def _spec(samples: int, batch_points: int = 8, chunk_points: int | None = None, seed: int = 2026):
-    from dzvload.sweep.spec import SweepSpec
+    from dzvload.sweepspec import SweepSpec
 
     return SweepSpec.model_validate({
         "seed": seed,

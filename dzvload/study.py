@@ -21,14 +21,14 @@ by :func:`dzvload.run.resolve`, with the same message format.
 from __future__ import annotations
 
 import math
-import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from dzvload.errors import InputError, shown
-from dzvload.sweep.spec import SweepSpec
+from dzvload.sweepspec import SweepSpec
+from dzvload.validation import Located, error_from_validation
 from dzvload.yamlio import parse_yaml
 
 #: Standard plant output names (see docs/architecture.md, ``dzvload.models``).
@@ -89,7 +89,7 @@ class BuiltinAircraft(_Model):
     @model_validator(mode="after")
     def _config_only_for_surrogate(self) -> "BuiltinAircraft":
         if self.builtin != "nacre_bwb_surrogate" and self.config is not None:
-            raise _Located(["config"], self.config, "only with builtin nacre_bwb_surrogate (bwb_fem is built by dzvload model build)")
+            raise Located(["config"], self.config, "only with builtin nacre_bwb_surrogate (bwb_fem is built by dzvload model build)")
         return self
 
 
@@ -334,9 +334,9 @@ class SurfaceActuator(_Model):
     @model_validator(mode="after")
     def _order(self) -> "SurfaceActuator":
         if not self.min_deg < 0.0:
-            raise _Located(["min_deg"], self.min_deg, "an incremental limit below 0 deg (trim inside the limits)")
+            raise Located(["min_deg"], self.min_deg, "an incremental limit below 0 deg (trim inside the limits)")
         if not self.max_deg > 0.0:
-            raise _Located(["max_deg"], self.max_deg, "an incremental limit above 0 deg (trim inside the limits)")
+            raise Located(["max_deg"], self.max_deg, "an incremental limit above 0 deg (trim inside the limits)")
         return self
 
 
@@ -536,15 +536,15 @@ class Study(_Model):
     def _controllers_ok(cls, v: list[Any]) -> list[Any]:
         for i, c in enumerate(v):
             if c.label is None:
-                raise _Located([i, "label"], None, "every controller needs a label (used in tables)")
+                raise Located([i, "label"], None, "every controller needs a label (used in tables)")
         seen: dict[str, int] = {}
         for i, c in enumerate(v):
             if c.label in seen:
-                raise _Located([i, "label"], c.label, f"unique labels (also used by controllers[{seen[c.label]}])")
+                raise Located([i, "label"], c.label, f"unique labels (also used by controllers[{seen[c.label]}])")
             seen[c.label] = i
         refs = [i for i, c in enumerate(v) if c.type == "none"]
         if len(refs) != 1:
-            raise _Located([], None, "exactly one (the SAS/CAS-only reference of Eq. 26)", shown=f"{len(refs)} controllers of type none")
+            raise Located([], None, "exactly one (the SAS/CAS-only reference of Eq. 26)", text=f"{len(refs)} controllers of type none")
         return v
 
     @field_validator("mass_cases")
@@ -555,7 +555,7 @@ class Study(_Model):
             for i, m in enumerate(v):
                 key = str(m.id)
                 if key in seen:
-                    raise _Located([i, "id"], m.id, f"unique mass case ids (also used by mass_cases[{seen[key]}])")
+                    raise Located([i, "id"], m.id, f"unique mass case ids (also used by mass_cases[{seen[key]}])")
                 seen[key] = i
         return v
 
@@ -564,38 +564,38 @@ class Study(_Model):
         if isinstance(self.aircraft, FileAircraft):
             shared = self.aircraft.file is not None
             if self.mass_cases is None and not shared:
-                raise _Located(["mass_cases"], None, "required without aircraft.file (one model file per mass case)")
+                raise Located(["mass_cases"], None, "required without aircraft.file (one model file per mass case)")
             for i, m in enumerate(self.mass_cases or []):
                 p = m.plant
                 if not shared and (p is None or p.file is None):
-                    raise _Located(
+                    raise Located(
                         ["mass_cases", i, "plant"], None if p is None else p.model_dump(exclude_none=True),
                         "a plant file (or give aircraft.file: its plant, or a prefix into it)",
                     )
                 if p is not None and p.case is not None:
-                    raise _Located(["mass_cases", i, "plant", "case"], p.case, "only with the built-in aircraft")
+                    raise Located(["mass_cases", i, "plant", "case"], p.case, "only with the built-in aircraft")
 
         else:
             for i, m in enumerate(self.mass_cases or []):
                 if m.plant is not None and (m.plant.file is not None or m.plant.prefix is not None):
-                    raise _Located(["mass_cases", i, "plant"], m.plant.model_dump(exclude_none=True), "with the built-in aircraft only plant.case")
+                    raise Located(["mass_cases", i, "plant"], m.plant.model_dump(exclude_none=True), "with the built-in aircraft only plant.case")
             if self.loop.type == "cas" and self.aircraft.builtin == "bwb_fem":
                 for i, m in enumerate(self.mass_cases or []):
                     if m.cas is None:
-                        raise _Located(["mass_cases", i, "cas"], None, "CAS gains {kp, ki, k_alpha}: the built-in bwb_fem has SAS gains only")
+                        raise Located(["mass_cases", i, "cas"], None, "CAS gains {kp, ki, k_alpha}: the built-in bwb_fem has SAS gains only")
                 if not self.mass_cases:
-                    raise _Located(["loop"], "cas", "sas with builtin bwb_fem (it has SAS gains only; give mass_cases with cas gains for a CAS)")
+                    raise Located(["loop"], "cas", "sas with builtin bwb_fem (it has SAS gains only; give mass_cases with cas gains for a CAS)")
         ts = self.maneuver.t_start_s
         if ts >= self.simulation.duration_s:
-            raise _Located(["maneuver", "t_start_s"], ts, f"a start before the end of the simulation ({self.simulation.duration_s} s) [s]")
+            raise Located(["maneuver", "t_start_s"], ts, f"a start before the end of the simulation ({self.simulation.duration_s} s) [s]")
         if self.loop.type == "cas" and self.mass_cases:
             for i, m in enumerate(self.mass_cases):
                 if m.sas is not None:
-                    raise _Located(["mass_cases", i, "sas"], m.sas.model_dump(), "with loop cas give cas gains")
+                    raise Located(["mass_cases", i, "sas"], m.sas.model_dump(), "with loop cas give cas gains")
         if self.loop.type == "sas" and self.mass_cases:
             for i, m in enumerate(self.mass_cases):
                 if m.cas is not None:
-                    raise _Located(["mass_cases", i, "cas"], m.cas.model_dump(), "with loop sas give sas gains")
+                    raise Located(["mass_cases", i, "cas"], m.cas.model_dump(), "with loop sas give sas gains")
         return self
 
     def reference_label(self) -> str:
@@ -603,217 +603,17 @@ class Study(_Model):
         return next(c.label for c in self.controllers if c.type == "none")
 
 
-class _Located(ValueError):
-    """A validator error that knows its location relative to the validated field.
-
-    The message becomes ``<where>: <shown> - <allowed>``; *shown* defaults to the
-    repr of *value*, or ``missing`` when *value* is None.
-    """
-
-    def __init__(self, loc: list, value: Any, allowed: str, shown: Optional[str] = None):
-        self.loc = loc
-        self.value = value
-        self.allowed = allowed
-        self.shown = shown if shown is not None else ("missing" if value is None else _short(value))
-        super().__init__(f"{self.shown} - {allowed}")
-
-
 # --------------------------------------------------------------------------- loading
-
-
-def _short(value: Any, n: int = 60) -> str:
-    return shown(value, n)
-
-
-def _unwrap(ann: Any) -> Any:
-    """Strip Annotated and Optional from an annotation."""
-    while True:
-        origin = typing.get_origin(ann)
-        if origin is Annotated:
-            ann = typing.get_args(ann)[0]
-            continue
-        if origin is Union:
-            args = [a for a in typing.get_args(ann) if a is not type(None)]
-            if len(args) == 1:
-                ann = args[0]
-                continue
-        return ann
-
-
-def _union_member(ann: Any, tag: Any) -> Any:
-    for member in typing.get_args(ann):
-        meta = typing.get_args(member)[1:] if typing.get_origin(member) is Annotated else ()
-        cls = _unwrap(member)
-        if any(isinstance(m, Tag) and m.tag == tag for m in meta):
-            return cls
-        if isinstance(cls, type) and issubclass(cls, BaseModel):
-            f = cls.model_fields.get("type")
-            if f is not None and typing.get_args(f.annotation) == (tag,):
-                return cls
-            if cls.__name__ == tag:
-                return cls
-    return None
-
-
-def _walk(loc: tuple) -> tuple[Optional[type], Optional[Any]]:
-    """Follow a pydantic error location through the schema: (model, field info) at its end."""
-    ann: Any = Study
-    model: Optional[type] = None
-    field = None
-    for el in loc:
-        ann = _unwrap(ann)
-        if typing.get_origin(ann) is Union:
-            member = _union_member(ann, el)
-            if member is not None:
-                ann = member
-                continue
-            return model, None
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            model = ann
-            field = ann.model_fields.get(el) if isinstance(el, str) else None
-            if field is None:
-                return model, None
-            ann = field.annotation
-            continue
-        origin = typing.get_origin(ann)
-        if origin is list and isinstance(el, int):
-            ann = typing.get_args(ann)[0]
-            field = None
-            continue
-        if origin is dict:
-            ann = typing.get_args(ann)[1]
-            field = None
-            continue
-        return model, field
-    return model, field
-
-
-def format_loc(loc: tuple, data: Any) -> str:
-    """A pydantic location as a YAML path (``controllers[2].omega``), union tags dropped.
-
-    Each element is kept when it indexes the input *data*; an element that is not in the
-    data is a union tag or internal name and is dropped, except a field name at the end
-    (a missing or an unknown key).
-    """
-    out = ""
-    node = data
-    for i, el in enumerate(loc):
-        last = i == len(loc) - 1
-        if isinstance(el, int) and isinstance(node, list) and 0 <= el < len(node):
-            out += f"[{el}]"
-            node = node[el]
-        elif isinstance(el, str) and isinstance(node, dict) and el in node:
-            out += ("." if out else "") + el
-            node = node[el]
-        elif last and isinstance(el, str) and el.isidentifier() and not (isinstance(node, dict) and node.get("type") == el):
-            out += ("." if out else "") + el
-            node = None
-        else:
-            node = node if isinstance(node, (dict, list)) else None
-    return out or "study"
-
-
-def _allowed_from_msg(err: dict) -> str:
-    msg = err.get("msg", "")
-    for prefix in ("Value error, ", "Assertion failed, "):
-        if msg.startswith(prefix):
-            msg = msg[len(prefix):]
-    return msg[:1].lower() + msg[1:]
-
-
-_SCALAR_TAGS = {"bool": (bool,), "float": (int, float), "int": (int,), "str": (str,)}
-
-
-def _first_error(errors: list[dict]) -> dict:
-    """The error to report. A value that fails every branch of a union of scalars (``bool |
-    float | str``) gives one error per branch: report the branch of the value's own type
-    (``q: inf`` fails as a number, not as a boolean), without the branch name in the path."""
-    err = errors[0]
-    loc = tuple(err["loc"])
-    if not loc or loc[-1] not in _SCALAR_TAGS:
-        return err
-    value = err.get("input")
-    siblings = [e for e in errors if tuple(e["loc"])[:-1] == loc[:-1] and tuple(e["loc"])[-1] in _SCALAR_TAGS]
-    own = [e for e in siblings if isinstance(value, _SCALAR_TAGS[tuple(e["loc"])[-1]])
-           and not (isinstance(value, bool) and tuple(e["loc"])[-1] != "bool")]
-    chosen = own[0] if own else err
-    return dict(chosen, loc=loc[:-1])
-
-
-def error_from_validation(exc: ValidationError, data: Any) -> InputError:
-    """Turn the first error of a pydantic ValidationError into a one-line InputError."""
-    err = _first_error(exc.errors(include_url=False))
-    loc = tuple(err["loc"])
-    ctx = err.get("ctx") or {}
-    orig = ctx.get("error")
-    if isinstance(orig, _Located):
-        # _Located locations are relative to the validated field
-        where = format_loc(loc + tuple(orig.loc), data)
-        return InputError(where, orig.value, orig.allowed, message=f"{where}: {orig.shown} - {orig.allowed}")
-    where = format_loc(loc, data)
-    model, field = _walk(loc)
-    kind = err.get("type", "")
-    if kind == "extra_forbidden":
-        key = loc[-1] if loc else "?"
-        keys = ", ".join(model.model_fields) if model is not None else "see `dzvload schema`"
-        return InputError(where, key, keys, message=f"{where}: unknown key - allowed keys: {keys}")
-    desc = ""
-    if field is not None and field.description and (kind == "missing" or not _is_model_annotation(field.annotation)):
-        d = field.description.rstrip(".")
-        desc = f" ({d[:1].lower() + d[1:]})"
-    if kind == "missing":
-        return InputError(where, None, "required", message=f"{where}: missing - required{desc}")
-    if kind in ("union_tag_invalid", "union_tag_not_found"):
-        tags = ", ".join(_union_tags(loc))
-        if kind == "union_tag_not_found":
-            return InputError(where + ".type", None, tags, message=f"{where}.type: missing - one of {tags}")
-        value = ctx.get("tag", err.get("input"))
-        return InputError(where + ".type", value, tags, message=f"{where}.type: {_short(value)} - one of {tags}")
-    value = err.get("input")
-    allowed = _allowed_from_msg(err)
-    return InputError(where, value, allowed, message=f"{where}: {_short(value)} - {allowed}{desc}")
-
-
-def _is_model_annotation(ann: Any) -> bool:
-    ann = _unwrap(ann)
-    return (isinstance(ann, type) and issubclass(ann, BaseModel)) or typing.get_origin(ann) is Union
-
-
-def _union_tags(loc: tuple) -> list[str]:
-    """The 'type' tags of the discriminated union at *loc* (e.g. controller types)."""
-    ann: Any = Study
-    for el in loc:
-        ann = _unwrap(ann)
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            f = ann.model_fields.get(el) if isinstance(el, str) else None
-            if f is None:
-                return []
-            ann = f.annotation
-        elif typing.get_origin(ann) is list:
-            ann = typing.get_args(ann)[0]
-        elif typing.get_origin(ann) is Union:
-            member = _union_member(ann, el)
-            if member is None:
-                return []
-            ann = member
-    ann = _unwrap(ann)
-    tags = []
-    for member in typing.get_args(ann):
-        cls = _unwrap(member)
-        f = getattr(cls, "model_fields", {}).get("type")
-        if f is not None:
-            tags.extend(typing.get_args(f.annotation))
-    return [str(t) for t in tags]
 
 
 def validate_data(data: Any) -> Study:
     """Validate parsed YAML data into a :class:`Study` (errors as one-line InputError)."""
     if not isinstance(data, dict):
-        raise InputError("study", None, "", message=f"study: {_short(data)} - a YAML mapping with the keys {', '.join(Study.model_fields)}")
+        raise InputError("study", None, "", message=f"study: {shown(data)} - a YAML mapping with the keys {', '.join(Study.model_fields)}")
     try:
         return Study.model_validate(data)
     except ValidationError as exc:
-        raise error_from_validation(exc, data) from None
+        raise error_from_validation(exc, data, Study) from None
 
 
 def load_study(path: str | Path) -> tuple[Study, str]:

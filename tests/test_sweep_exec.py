@@ -28,7 +28,7 @@ import pytest
 import yaml
 
 from dzvload.sweep import execute, store
-from dzvload.sweep.spec import SweepSpec
+from dzvload.sweepspec import SweepSpec
 
 STUDY = """
 name: tiny
@@ -185,7 +185,7 @@ def test_killed_run_resumes(case, tmp_path):
         from pathlib import Path
         from dzvload.study import load_study
         from dzvload.sweep import execute
-        from dzvload.sweep.spec import SweepSpec
+        from dzvload.sweepspec import SweepSpec
         import yaml
         d = Path({str(case['dir'])!r})
         study, _ = load_study(d / "study.yaml")

@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from dzvload.sweep import tune as T
-from dzvload.sweep.spec import SweepSpec
+from dzvload.sweepspec import SweepSpec
 
 STUDY = """
 name: tiny

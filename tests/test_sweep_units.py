@@ -22,7 +22,7 @@ import scipy.stats as st
 from dzvload.errors import InputError, ModelError
 from dzvload.sweep import paths as P
 from dzvload.sweep import robust, sampling, store
-from dzvload.sweep.spec import SweepSpec, TuneSpec
+from dzvload.sweepspec import SweepSpec, TuneSpec
 
 
 def _spec(**kw) -> SweepSpec:

@@ -228,13 +228,6 @@ class AircraftFem(_Strict):
         return self
 
 
-def _path(loc) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "<root>"
-
-
 def parse(data: dict, source: str = "aircraft", base_dir: str | Path | None = None) -> AircraftFem:
     """Validate a mapping; errors become :class:`InputError` naming the YAML path.
 
@@ -246,9 +239,9 @@ def parse(data: dict, source: str = "aircraft", base_dir: str | Path | None = No
     try:
         cfg = AircraftFem.model_validate(data, context=ctx)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        raise InputError(f"{source}: {_path(err['loc'])}", err.get("input") if not isinstance(err.get("input"), dict) else None,
-                         err["msg"]) from None
+        from dzvload.validation import error_from_validation
+
+        raise error_from_validation(exc, data, AircraftFem, prefix=f"{source}: ") from None
     cfg._source = source
     _check_modal_files(cfg, source)
     return cfg

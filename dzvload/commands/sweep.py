@@ -29,7 +29,7 @@ def _load(study: Path, sweep_file: Optional[Path]):
     if sweep_file is not None:
         from pydantic import ValidationError
 
-        from dzvload.sweep.spec import SweepSpec
+        from dzvload.sweepspec import SweepSpec
 
         if not sweep_file.is_file():
             raise InputError("--sweep", str(sweep_file), "an existing YAML file with the sweep section")

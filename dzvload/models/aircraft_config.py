@@ -245,16 +245,6 @@ class AircraftConfig(_Spec):
         return self
 
 
-def _loc(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "aircraft"
-
-
 def parse_aircraft_config(data: object, source: str = "aircraft") -> AircraftConfig:
     """Validate a parsed YAML mapping into an :class:`AircraftConfig`.
 
@@ -266,12 +256,9 @@ def parse_aircraft_config(data: object, source: str = "aircraft") -> AircraftCon
     try:
         return AircraftConfig.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = _loc(tuple(err.get("loc", ())))
-        value = err.get("input")
-        if isinstance(value, (dict, list, tuple)):
-            value = type(value).__name__
-        raise ModelError(f"{source}: {where}", value, err.get("msg", "invalid")) from None
+        from dzvload.validation import error_from_validation
+
+        raise error_from_validation(exc, data, AircraftConfig, ModelError, prefix=f"{source}: ") from None
 
 
 def load_aircraft_config(path: str | Path | None = None) -> AircraftConfig:

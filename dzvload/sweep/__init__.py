@@ -1,6 +1,6 @@
 """Sweeps, robustness studies and shaper tuning over the case matrix (issue 7).
 
-Modules: :mod:`~dzvload.sweep.spec` (the ``sweep`` section of a study),
+Modules: :mod:`~dzvload.sweepspec` (the ``sweep`` section of a study),
 :mod:`~dzvload.sweep.sampling` (grids, Monte Carlo, Latin hypercube),
 :mod:`~dzvload.sweep.paths` (set study fields by path; plant uncertainty by modal
 transformation), :mod:`~dzvload.sweep.execute` (chunks through the batched engine, locally
@@ -9,6 +9,6 @@ or on Dask), :mod:`~dzvload.sweep.store` (Parquet results, atomic chunks, resume
 tuning). Only the schema is imported here, so that the study schema can import it cheaply.
 """
 
-from dzvload.sweep.spec import SweepSpec
+from dzvload.sweepspec import SweepSpec
 
 __all__ = ["SweepSpec"]

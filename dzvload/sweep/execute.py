@@ -48,8 +48,8 @@ from dzvload.blas import single_thread, workers_single_threaded
 from dzvload.errors import DzvloadError, InputError, ModelError, SimulationError
 from dzvload.sweep import paths as P
 from dzvload.sweep.sampling import design as make_design
-from dzvload.sweep.spec import SweepSpec
 from dzvload.sweep.store import ResultStore, rows_table
+from dzvload.sweepspec import SweepSpec
 
 #: Default number of cases per chunk, when the study does not set ``sweep.chunk_points``
 #: (see benchmarks/sweep_results.json: large enough that scheduling costs < 2 % of a chunk).

@@ -182,12 +182,9 @@ def apply_study_values(study: Any, values: Mapping[str, float]) -> Any:
     try:
         return type(study).model_validate(data)
     except ValidationError as exc:
-        try:
-            from dzvload.study import error_from_validation
+        from dzvload.validation import error_from_validation
 
-            err = error_from_validation(exc, data)
-        except ImportError:  # pragma: no cover - study schema not available
-            err = InputError(items[0][0], items[0][1], str(exc.errors()[0].get("msg")))
+        err = error_from_validation(exc, data, type(study))
         raise InputError(err.where, err.value, err.allowed, message=f"{err.message} (at sweep point {dict(items)})") from None
 
 

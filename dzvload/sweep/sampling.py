@@ -28,7 +28,7 @@ import itertools
 import numpy as np
 import pandas as pd
 
-from dzvload.sweep.spec import SweepSpec
+from dzvload.sweepspec import SweepSpec
 
 # Unit-uniform numbers are kept inside the open interval so that ppf stays finite.
 _U_LO = 2.0**-53

@@ -41,7 +41,7 @@ import numpy as np
 from dzvload.errors import DzvloadError, InputError, SimulationError
 from dzvload.sweep import paths as P
 from dzvload.sweep.sampling import design as make_design
-from dzvload.sweep.spec import SweepSpec, TuneSpec
+from dzvload.sweepspec import SweepSpec, TuneSpec
 
 
 def _metric_fn(name: str) -> Callable[[np.ndarray, float], np.ndarray]:
@@ -253,12 +253,14 @@ def _element(prob: TuneProblem, x: Sequence[float]) -> Any:
     data = prob.study.model_dump(mode="json")
     for p, v in zip(prob.paths, x):
         data = P.set_path(data, p, float(v))
+    from pydantic import ValidationError
+
     try:
         st = type(prob.study).model_validate(data)
-    except Exception as exc:  # pydantic ValidationError
-        from dzvload.study import error_from_validation
+    except ValidationError as exc:
+        from dzvload.validation import error_from_validation
 
-        raise error_from_validation(exc, data) from None
+        raise error_from_validation(exc, data, type(prob.study)) from None
     i = [c.label for c in st.controllers].index(prob.label)
     return checked_element(st.controllers[i], f"controllers[{i}]")
 
