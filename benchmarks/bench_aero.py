@@ -24,8 +24,9 @@ import numpy as np  # noqa: E402
 
 from dzvload.aero import config  # noqa: E402
 from dzvload.aero.aircraft import build_aircraft  # noqa: E402
-from dzvload.aero.pipeline import build_case, response_peaks  # noqa: E402
+from dzvload.aero.pipeline import build_case
 from dzvload.aero.trim import LOAD_NAMES  # noqa: E402
+from dzvload.models.statespace import response_peaks  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -39,7 +40,7 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     cases = []
     for m in models:
-        peaks = response_peaks(m.full, "eta_z_law", (1.0, 30.0))
+        peaks = [(w, 10 ** (db / 20)) for w, db in response_peaks(m.full, m.full.inputs[0], "eta_z_law", 1.0, 30.0, n=600)]
         cases.append({
             "mass_case": m.case.number, "fuel_fraction": m.case.fuel_fraction,
             "half_model_mass_kg": round(m.modal.total_mass, 1), "x_cg_m": round(float(m.modal.cg[0]), 3),

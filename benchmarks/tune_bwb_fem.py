@@ -34,9 +34,9 @@ import yaml
 
 from dzvload.aero import config
 from dzvload.aero.aircraft import build_aircraft
-from dzvload.aero.coupled import to_plant
-from dzvload.aero.pipeline import build_case, response_peaks
+from dzvload.aero.pipeline import build_case
 from dzvload.models.laws import design_sas_gains_full, sas_closed_loop
+from dzvload.models.statespace import response_peaks
 
 TARGET = np.array([5.94, 12.58])
 WINDOWS = ((3.0, 9.0), (9.0, 18.0))
@@ -59,11 +59,15 @@ def analyse(raw: dict, case: int = 4) -> dict:
     """Mass case ``case``: the study's plant, its SAS and the closed loop's eta_z-law peaks."""
     cfg = config.parse(raw)
     m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0], 32, "modal")
-    plant = to_plant(m.reduced.model)
+    plant = m.reduced.model
     gains = design_sas_gains_full(plant)
     loop = sas_closed_loop(plant, gains)
-    return {"model": m, "gains": gains, "peaks": response_peaks(loop, "eta_z_law", (1.0, 30.0)),
-            "open_peaks": response_peaks(m.full, "eta_z_law", (1.0, 30.0)), "loop": loop}
+    return {"model": m, "gains": gains, "peaks": eta_z_peaks(loop), "open_peaks": eta_z_peaks(m.full), "loop": loop}
+
+
+def eta_z_peaks(plant):
+    """(omega [rad/s], |G| [(m/s^2)/rad]) of the resonances from the plant's input to eta_z_law in 1-30 rad/s."""
+    return [(w, 10 ** (db / 20)) for w, db in response_peaks(plant, plant.inputs[0], "eta_z_law", 1.0, 30.0, n=600)]
 
 
 def tracked(an: dict) -> np.ndarray:

@@ -166,23 +166,3 @@ def damage_equivalent_load(x, m: float = DEFAULT_WOHLER_M, n_eq: float = DEFAULT
     """
     _check_parameters(m, n_eq)
     return float((miner_sum(rainflow_cycles(x), m) / n_eq) ** (1.0 / m))
-
-
-def reduction_percent(reference: float, value: float) -> float:
-    """Reduction of *value* against *reference* in percent, as Eq. 26 of the paper.
-
-    Parameters
-    ----------
-    reference : float
-        The SAS-only (``none``) value, > 0.
-    value : float
-        The value with a feed-forward element.
-
-    Returns
-    -------
-    float
-        ``(reference - value) / reference * 100`` [%]; NaN when *reference* is 0.
-    """
-    if reference == 0:
-        return float("nan")
-    return float((reference - value) / reference * 100.0)

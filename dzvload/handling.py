@@ -57,7 +57,8 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from dzvload.errors import InputError
-from dzvload.fatigue import DEFAULT_N_EQ, DEFAULT_WOHLER_M, damage_equivalent_load, reduction_percent
+from dzvload.fatigue import DEFAULT_N_EQ, DEFAULT_WOHLER_M, damage_equivalent_load
+from dzvload.metrics import reduction
 
 #: Wing-root load channels and their SI units.
 LOAD_UNITS: dict[str, str] = {"Fx": "N", "Fy": "N", "Fz": "N", "Mx": "N*m", "My": "N*m", "Mz": "N*m"}
@@ -474,7 +475,7 @@ def compute_extra_metrics(
                 continue
             rows.append(_row(mc, ctrl, load, "del", dels[(mc, ctrl, load)], LOAD_UNITS.get(load, "")))
             if ctrl != reference and (mc, reference, load) in dels:
-                red = reduction_percent(dels[(mc, reference, load)], dels[(mc, ctrl, load)])
+                red = float(reduction(dels[(mc, reference, load)], dels[(mc, ctrl, load)]))
                 rows.append(_row(mc, ctrl, load, "del_reduction", red, "%"))
 
         u = pilot if pilot is not None else sig.get("pilot", ref.get("elevator_cmd", sig.get("elevator_cmd")))

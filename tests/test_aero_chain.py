@@ -1,6 +1,7 @@
 """The aeroelastic chain on the packaged BWB (dzvload.aero.pipeline) and its CLI commands."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -8,11 +9,12 @@ import pytest
 
 from dzvload.aero import config as cfgmod
 from dzvload.aero.aircraft import build_aircraft
-from dzvload.aero.coupled import freqresp, to_plant
-from dzvload.aero.pipeline import build_case, mode_displacement_loads, response_peaks, select_cases
+from dzvload.aero.coupled import freqresp
+from dzvload.aero.pipeline import build_case, mode_displacement_loads, select_cases
 from dzvload.errors import InputError
 from dzvload.models.io import read_npz
 from dzvload.models.laws import sas_closed_loop
+from dzvload.models.statespace import response_peaks as plant_peaks
 
 SHIPPED_MC4 = Path(__file__).resolve().parents[1] / "dzvload" / "data" / "aircraft" / "bwb_fem" / "bwb_mc4.npz"
 
@@ -45,10 +47,15 @@ def _window_peak(peaks, lo, hi):
     return max(inside, key=lambda p: p[1])
 
 
+def eta_z_peaks(plant):
+    """Resonance peaks (rad/s, dB) of the plant's only input to eta_z_law in 1-30 rad/s."""
+    return plant_peaks(plant, plant.inputs[0], "eta_z_law", 1.0, 30.0, n=600)
+
+
 def _sas_loop_mc4(m):
     """MC4's full model in the SAS loop with the study's gains (designed on the shipped 32-state plant)."""
     g = read_npz(SHIPPED_MC4).meta["sas_gains"]
-    return sas_closed_loop(to_plant(m.full), g)
+    return sas_closed_loop(m.full, g)
 
 
 def test_eta_z_peaks_of_mass_case_4(bwb):
@@ -57,10 +64,10 @@ def test_eta_z_peaks_of_mass_case_4(bwb):
     wing's mass and stiffness are tuned for it, benchmarks/tune_bwb_fem.py). Full 200-state model;
     without the SAS the first peak lies 1 % higher."""
     _, m = bwb
-    pk = response_peaks(_sas_loop_mc4(m), "eta_z_law", (1.0, 30.0))
+    pk = eta_z_peaks(_sas_loop_mc4(m))
     assert _window_peak(pk, 3.0, 9.0)[0] == pytest.approx(5.94, rel=5e-3)
     assert _window_peak(pk, 9.0, 18.0)[0] == pytest.approx(12.58, rel=5e-3)
-    open_loop = response_peaks(m.full, "eta_z_law", (1.0, 30.0))
+    open_loop = eta_z_peaks(m.full)
     assert 5.94 < _window_peak(open_loop, 3.0, 9.0)[0] < 5.94 * 1.02
 
 
@@ -73,7 +80,7 @@ def test_eta_z_peaks_move_down_with_fuel():
     first = {}
     for n in (1, 7):
         mc = build_case(ac, select_cases(cfg, n)[0])
-        first[n] = _window_peak(response_peaks(mc.full, "eta_z_law", (1.0, 30.0)), 3.0, 9.0)[0]
+        first[n] = _window_peak(eta_z_peaks(mc.full), 3.0, 9.0)[0]
     assert first[1] > 5.94 * 1.05 and first[7] < 5.94 / 1.05
 
 
@@ -82,7 +89,7 @@ def test_two_dominant_eta_z_peaks_of_mass_case_4(bwb):
     centre-body bending, zeta 0.05) must stay below the first (the centre-body box's stiffness
     sets it; at 1.67 x the shipped EI it was the larger, |G| 874 against 784)."""
     _, m = bwb
-    pk = response_peaks(_sas_loop_mc4(m), "eta_z_law", (1.0, 30.0))
+    pk = eta_z_peaks(_sas_loop_mc4(m))
     w = sorted(p[0] for p in sorted(pk, key=lambda p: -p[1])[:2])
     assert w[0] == pytest.approx(5.94, rel=5e-3)
     assert w[1] == pytest.approx(12.58, rel=5e-3)
@@ -121,7 +128,7 @@ def test_dynamic_force_summation_against_mode_displacement(bwb):
     xi = [m.full.states.index(f"xi_{j + 1}") for j in range(ne)]
     c_md[:, xi] = md_modal
     w = np.geomspace(0.5, 20.0, 40)
-    g_fs = m.full.freqresp(w)[:, m.full.outputs.index("Mx"), 0]
+    g_fs = m.full.freqresp("elevator", "Mx", w)
     g_md = freqresp(m.full.A, m.full.B, c_md, np.zeros((6, 1)), w)[:, 3, 0]
     assert np.max(np.abs(g_fs - g_md)) / np.max(np.abs(g_fs)) < 0.08
 
@@ -129,7 +136,7 @@ def test_dynamic_force_summation_against_mode_displacement(bwb):
 def test_plant_conversion_and_npz_round_trip(bwb, tmp_path):
     io = pytest.importorskip("dzvload.models.io")
     ac, m = bwb
-    plant = to_plant(m.reduced.model, name="bwb_mc4")
+    plant = replace(m.reduced.model, name="bwb_mc4")
     p = io.write_npz(plant, tmp_path / "p.npz")
     back = io.read_npz(p)
     assert back.outputs == plant.outputs and back.states == plant.states

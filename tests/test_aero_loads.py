@@ -30,6 +30,10 @@ from dzvload.aero.pipeline import build_case, select_cases
 from dzvload.aero.strip import generalized_aic
 from dzvload.aero.trim import element_cut_rows, mode_acceleration_rows, trim
 
+
+def _abcd(p):
+    return p.A, p.B, p.C, p.D
+
 LOADS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 W = np.geomspace(0.01, 20.0, 48)   # rad/s: quasi-static to beyond the second wing mode
 
@@ -54,7 +58,7 @@ def _rel(ref, other):
 
 def _fs(m, w=W):
     i = [m.full.outputs.index(n) for n in LOADS]
-    return m.full.freqresp(w)[:, i, 0]
+    return coupled.freqresp(*_abcd(m.full), w)[:, i, 0]
 
 
 def _md(ac, m, w=W):

@@ -12,9 +12,14 @@ from threadpoolctl import threadpool_limits
 from dzvload.aero import config as cfgmod
 from dzvload.aero.aircraft import build_aircraft, case_modes
 from dzvload.aero.beam import ModalModel, constrained_modes, rigid_mass_matrix, write_modal_csv
+from dzvload.aero.coupled import freqresp
 from dzvload.aero.pipeline import build_case
 from dzvload.aero.trim import element_cut_rows, trim
 from dzvload.errors import InputError, ModelError
+
+
+def _abcd(p):
+    return p.A, p.B, p.C, p.D
 
 
 def _nastran_like(fe: ModalModel, seed: int = 1) -> ModalModel:
@@ -90,7 +95,7 @@ def test_chain_from_files_equals_chain_from_fe(tmp_path, files, fe_mc4, monkeypa
     lam_e = np.sort_complex(np.linalg.eigvals(m_fe.full.A))
     assert np.max(np.abs(lam_f - lam_e)) < 1e-8 * np.max(np.abs(lam_e))
     w = np.geomspace(0.1, 30.0, 120)
-    g_f, g_e = m_file.full.freqresp(w)[:, :, 0], m_fe.full.freqresp(w)[:, :, 0]
+    g_f, g_e = freqresp(*_abcd(m_file.full), w)[:, :, 0], freqresp(*_abcd(m_fe.full), w)[:, :, 0]
     assert np.all(np.max(np.abs(g_f - g_e), axis=0) < 1e-6 * np.max(np.abs(g_e), axis=0))
 
 

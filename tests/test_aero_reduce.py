@@ -8,6 +8,10 @@ from dzvload.aero.coupled import freqresp
 from dzvload.aero.reduce import balanced_reduction, hankel_singular_values, reduce_keep
 
 
+def _abcd(p):
+    return p.A, p.B, p.C, p.D
+
+
 def _stable(n=24, m=2, p=3, seed=0):
     rng = np.random.default_rng(seed)
     # lightly damped modes at spread frequencies, randomly mixed
@@ -106,8 +110,8 @@ def test_chain_rom_stable_accurate_and_exact_at_dc(mc4, one_blas_thread):
     full, keep = mc4
     ev = np.linalg.eigvals(full.A)
     n_unst, re_max = int(np.sum(ev.real > 0)), ev.real.max()
-    g0 = full.freqresp([0.0])[0, :, 0]
-    gf = full.freqresp(W_BAND)[:, :, 0]
+    g0 = freqresp(*_abcd(full), [0.0])[0, :, 0]
+    gf = freqresp(*_abcd(full), W_BAND)[:, :, 0]
     peak = np.abs(gf).max(axis=0)
     for n in range(24, 35):
         red = reduce_keep(full, keep, n, "spa").model
@@ -115,19 +119,19 @@ def test_chain_rom_stable_accurate_and_exact_at_dc(mc4, one_blas_thread):
         evr = np.linalg.eigvals(red.A)
         assert int(np.sum(evr.real > 0)) == n_unst, n           # no spurious unstable pole
         assert abs(evr.real.max() - re_max) < 0.01 * re_max, n  # the pitch pole itself
-        err = np.max(np.abs(red.freqresp(W_BAND)[:, :, 0] - gf) / peak)   # = max of response_error
+        err = np.max(np.abs(freqresp(*_abcd(red), W_BAND)[:, :, 0] - gf) / peak)   # = max of response_error
         # measured on the shipped bwb_fem.yaml: 2.9 % at 24, 0.7-0.9 % at 25-28, <= 0.6 % from 29 on
         assert err < (0.035 if n < 25 else 0.012), (n, err)
-        assert np.allclose(red.freqresp([0.0])[0, :, 0], g0, rtol=1e-6, atol=1e-9 * np.abs(g0).max()), n
+        assert np.allclose(freqresp(*_abcd(red), [0.0])[0, :, 0], g0, rtol=1e-6, atol=1e-9 * np.abs(g0).max()), n
 
 
 def test_chain_rom_independent_of_blas_threads(mc4):
     threadpoolctl = pytest.importorskip("threadpoolctl")
     full, keep = mc4
-    peak = np.abs(full.freqresp(W_BAND)[:, :, 0]).max(axis=0)
+    peak = np.abs(freqresp(*_abcd(full), W_BAND)[:, :, 0]).max(axis=0)
     for n in (30,):
         g = []
         for threads in (1, 2):
             with threadpoolctl.threadpool_limits(threads):
-                g.append(reduce_keep(full, keep, n, "spa").model.freqresp(W_BAND)[:, :, 0])
+                g.append(freqresp(*_abcd(reduce_keep(full, keep, n, "spa").model), W_BAND)[:, :, 0])
         assert np.max(np.abs(g[0] - g[1]) / peak) < 1e-6, n

@@ -6,13 +6,13 @@ import pytest
 from dzvload.aero.flutter import first_crossing, k_method
 from dzvload.aero.strip import (
     Strips,
-    datcom_lift_slope,
     generalized_aic,
     section_matrix,
     spline_rows,
     t_functions,
     theodorsen,
 )
+from dzvload.models.datcom import datcom_lift_slope
 
 
 @pytest.mark.parametrize("k, f, g", [(0.05, 0.9090, -0.1306), (0.1, 0.8319, -0.1723), (0.2, 0.7276, -0.1886),

@@ -10,7 +10,6 @@ from dzvload.fatigue import (
     damage_equivalent_load,
     miner_sum,
     rainflow_cycles,
-    reduction_percent,
 )
 
 # ASTM E1049-85 (2011), Fig. 6: the worked rainflow example. Load history A..I and the
@@ -81,11 +80,6 @@ def test_del_two_block_miner_closed_form():
 def test_constant_history_has_zero_del():
     assert damage_equivalent_load(np.full(50, 3.0)) == 0.0
     assert rainflow_cycles([1.0]).shape == (0, 3)
-
-
-def test_reduction_percent_is_eq26():
-    assert reduction_percent(200.0, 150.0) == pytest.approx(25.0)
-    assert np.isnan(reduction_percent(0.0, 1.0))
 
 
 @pytest.mark.parametrize("m,n_eq", [(0.0, 1.0), (-1.0, 1.0), (4.0, 0.0), (float("nan"), 1.0)])

@@ -14,8 +14,9 @@ from dzvload.errors import ModelError
 from dzvload.models import build_mass_cases, cas_loop, is_stable, load_aircraft_config, response_peaks, sas_loop
 from dzvload.models.aircraft_config import parse_aircraft_config
 from dzvload.models.atmosphere import G0
+from dzvload.models.datcom import datcom_lift_slope
 from dzvload.models.statespace import LOAD_OUTPUTS, STANDARD_OUTPUTS
-from dzvload.models.surrogate import _Model, _root_loads, datcom_lift_slope
+from dzvload.models.surrogate import _Model, _root_loads
 
 
 @pytest.fixture(scope="module")

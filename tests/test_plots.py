@@ -137,11 +137,12 @@ def test_reductions_panel_values_are_the_tables(run):
     row = df[(df.mass_case == "4") & (df.controller == "DZV") & (df.signal == "Mx") & (df.metric == "absorbed_reduction")]
     assert table["total_absorbed"]["DZV"]["Mx"][1] == pytest.approx(float(row.value.iloc[0]))
     # DEL: not in this metrics.csv, computed from the histories
-    from dzvload.fatigue import damage_equivalent_load, reduction_percent
+    from dzvload.fatigue import damage_equivalent_load
+    from dzvload.metrics import reduction
 
     ref, y = res.signal("1", "none", "Fz"), res.signal("1", "Notch", "Fz")
     assert table["del"]["Notch"]["Fz"][0] == pytest.approx(
-        reduction_percent(damage_equivalent_load(ref), damage_equivalent_load(y)))
+        float(reduction(damage_equivalent_load(ref), damage_equivalent_load(y))))
 
 
 def test_controller_colours_are_fixed_and_follow_the_paper():

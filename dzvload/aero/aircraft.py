@@ -15,8 +15,9 @@ import numpy as np
 
 from dzvload.aero import config as cfgmod
 from dzvload.aero.beam import BeamElement, BeamModel, ModalModel, PointMass
-from dzvload.aero.strip import Strips, datcom_lift_slope, spline_rows
+from dzvload.aero.strip import Strips, spline_rows
 from dzvload.errors import InputError, ModelError
+from dzvload.models.datcom import datcom_lift_slope
 
 _MERGE_TOL = 1e-3
 
@@ -187,7 +188,7 @@ def build_aircraft(cfg: cfgmod.AircraftFem) -> Aircraft:
         sweeps.append(np.arctan2(x2 - x1, np.hypot(*(xyz[n2, 1:] - xyz[n1, 1:]))))
         weights.append(a)
     sweep_half = float(np.average(sweeps, weights=weights))
-    cla_auto = datcom_lift_slope(ar, fl.mach, sweep_half)
+    cla_auto = datcom_lift_slope(ar, fl.mach, float(np.tan(sweep_half)))
     cl_alpha = {c.name: (cla_auto if c.lifting.cl_alpha == "auto" else float(c.lifting.cl_alpha))
                 for c in cfg.components if c.lifting is not None}
 

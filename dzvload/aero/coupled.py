@@ -36,37 +36,17 @@ root bending moment of the packaged BWB (mass case 4), more with other fits.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from dzvload.aero.rfa import RationalApprox
 from dzvload.errors import ModelError
+from dzvload.models.statespace import Plant
 
 OUTPUT_NAMES = ("alpha", "q", "theta", "nz_cg", "nz_tip_left", "nz_tip_right", "eta_z_law",
                 "Fx", "Fy", "Fz", "Mx", "My", "Mz")
 FM_NAMES = ("x", "u", "h", "w", "theta", "q")
-
-
-@dataclass
-class StateSpace:
-    """Continuous LTI model with named signals (plain arrays; see :func:`to_plant`)."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-
-    @property
-    def n_states(self) -> int:
-        return self.A.shape[0]
-
-    def freqresp(self, w) -> np.ndarray:
-        """Frequency response G(j w), complex array (n_w, n_out, n_in)."""
-        return freqresp(self.A, self.B, self.C, self.D, w)
 
 
 def freqresp(a, b, c, d, w) -> np.ndarray:
@@ -234,7 +214,7 @@ def output_rows(row_fit: RationalApprox, fit: RationalApprox, acc_a, acc_b, q: f
 
 def build(modal_mass, modal_damping, modal_stiffness, fit: RationalApprox, load_fit: RationalApprox,
           inertia_cut: np.ndarray, sensor_z: dict[str, np.ndarray], q: float, speed: float, b_ref: float,
-          n_rigid: int = 3, keep_positions: bool = False) -> StateSpace:
+          n_rigid: int = 3, keep_positions: bool = False) -> Plant:
     """Full coupled model with the standard outputs (Eq. 12-17).
 
     Parameters
@@ -317,11 +297,4 @@ def build(modal_mass, modal_damping, modal_stiffness, fit: RationalApprox, load_
         keep = np.setdiff1d(np.arange(nx), drop)
         a_new, b_new, c_new = a_new[np.ix_(keep, keep)], b_new[keep], c_new[:, keep]
         names = [names[i] for i in keep]
-    return StateSpace(a_new, b_new, c_new, d, tuple(names), ("elevator",), OUTPUT_NAMES)
-
-
-def to_plant(ss: StateSpace, name: str = "bwb_fem", meta: dict | None = None):
-    """The model as a :class:`dzvload.models.statespace.Plant`."""
-    from dzvload.models.statespace import Plant
-
-    return Plant(ss.A, ss.B, ss.C, ss.D, ss.inputs, ss.outputs, ss.states, name=name, meta=meta or {})
+    return Plant(a_new, b_new, c_new, d, inputs=("elevator",), outputs=OUTPUT_NAMES, states=tuple(names), name="bwb_fem")

@@ -15,6 +15,7 @@ from dzvload.aero.reduce import Reduction, reduce_keep, reduce_modal, response_e
 from dzvload.aero.strip import generalized_aic
 from dzvload.aero.trim import TrimResult, element_cut_rows, trim
 from dzvload.errors import InputError
+from dzvload.models.statespace import Plant
 
 
 @dataclass
@@ -38,7 +39,7 @@ class MassCaseModel:
     load_fit: rfa.RationalApprox
     fit_error: rfa.FitError
     load_fit_error: rfa.FitError
-    full: coupled.StateSpace
+    full: Plant
     reduced: Reduction | None
     rom_error: dict[str, float] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
@@ -194,33 +195,3 @@ def build_all(cfg: AircraftFem, number: int | None = None, reduce_states: int | 
 def mode_displacement_loads(ac: Aircraft, modal: ModalModel) -> np.ndarray:
     """6 x n_modes cut loads per modal displacement (mode-displacement method)."""
     return element_cut_rows(ac) @ modal.phi
-
-
-def response_peaks(ss: coupled.StateSpace, output: str = "eta_z_law", w_range=(1.0, 30.0),
-                   n_grid: int = 600) -> list[tuple[float, float]]:
-    """Local maxima of ``|G(jw)|`` from the elevator to ``output`` inside ``w_range``.
-
-    Returns
-    -------
-    list of (omega [rad/s], magnitude)
-        Sorted by frequency; each peak refined by bounded scalar minimisation of ``-|G|``.
-    """
-    import scipy.optimize
-
-    if output not in ss.outputs:
-        raise InputError("output", output, "one of " + ", ".join(ss.outputs))
-    row = ss.outputs.index(output)
-    c, d = ss.C[row:row + 1], ss.D[row:row + 1]
-
-    def mag(w):
-        return float(np.abs(coupled.freqresp(ss.A, ss.B, c, d, [w])[0, 0, 0]))
-
-    w = np.geomspace(w_range[0], w_range[1], n_grid)
-    g = np.abs(coupled.freqresp(ss.A, ss.B, c, d, w)[:, 0, 0])
-    peaks = []
-    for i in range(1, len(w) - 1):
-        if g[i] > g[i - 1] and g[i] >= g[i + 1]:
-            res = scipy.optimize.minimize_scalar(lambda x: -mag(x), bounds=(w[i - 1], w[i + 1]), method="bounded",
-                                                 options={"xatol": 1e-6})
-            peaks.append((float(res.x), float(-res.fun)))
-    return peaks

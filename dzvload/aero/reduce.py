@@ -45,8 +45,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dzvload.aero.coupled import StateSpace, freqresp
+from dzvload.aero.coupled import freqresp
 from dzvload.errors import InputError, ModelError
+from dzvload.models.statespace import Plant
 
 
 def band_matrix(a, w_max: float) -> np.ndarray:
@@ -172,13 +173,13 @@ def balanced_reduction(a, b, c, d, order: int, method: str = "spa", w_max: float
 class Reduction:
     """Reduced model and what was discarded."""
 
-    model: StateSpace
+    model: Plant
     hsv: np.ndarray           # (band-limited) Hankel singular values of the scaled elastic block
     bound: float              # 2 * sum of the discarded ones (an H-inf bound for the full band only)
     method: str
 
 
-def port_scales(full: StateSpace, keep: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def port_scales(full: Plant, keep: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Peak gains from the elevator over ``w``: kept states, their rates, outputs.
 
     Zero gains (decoupled channels) are replaced by 1.
@@ -196,13 +197,13 @@ def port_scales(full: StateSpace, keep: np.ndarray, w: np.ndarray) -> tuple[np.n
     return xk, dxk, y_s
 
 
-def reduce_keep(full: StateSpace, keep_names, n_states: int, method: str = "spa",
+def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
                 w_band: tuple[float, float] = (0.1, 30.0), w_max: float | None = 45.0) -> Reduction:
     """Reduce the states not in ``keep_names`` to reach ``n_states`` in total (section 3.4).
 
     Parameters
     ----------
-    full : StateSpace
+    full : Plant
         Full model.
     keep_names : sequence of str
         States kept unchanged (flight mechanics, lag states).
@@ -255,19 +256,19 @@ def reduce_keep(full: StateSpace, keep_names, n_states: int, method: str = "spa"
                          f"{n_unst_full}; use another order or --method modal")
     names = tuple(full.states[i] for i in keep) + tuple(f"bal_{i + 1}" for i in range(r))
     bound = 2.0 * float(np.sum(hsv[r:]))
-    return Reduction(StateSpace(a_red, b_red, c_red, d_red, names, full.inputs, full.outputs), hsv, bound, method)
+    return Reduction(Plant(a_red, b_red, c_red, d_red, full.inputs, full.outputs, names, name=full.name), hsv, bound, method)
 
 
-def response_error(full: StateSpace, red: StateSpace, w) -> dict[str, float]:
+def response_error(full: Plant, red: Plant, w) -> dict[str, float]:
     """Per output: ``max_w |G_full - G_red| / max_w |G_full|`` from the first input."""
-    gf = full.freqresp(w)[:, :, 0]
-    gr = red.freqresp(w)[:, :, 0]
+    gf = freqresp(full.A, full.B, full.C, full.D, w)[:, :, 0]
+    gr = freqresp(red.A, red.B, red.C, red.D, w)[:, :, 0]
     peak = np.max(np.abs(gf), axis=0)
     err = np.max(np.abs(gf - gr), axis=0) / np.where(peak > 0, peak, 1.0)
     return {name: float(e) for name, e in zip(full.outputs, err)}
 
 
-def reduce_modal(full: StateSpace, n_states: int) -> Reduction:
+def reduce_modal(full: Plant, n_states: int) -> Reduction:
     """Singular perturbation of the highest elastic modes in modal coordinates (section 3.4).
 
     Keeps the flight-mechanics and lag states and the lowest elastic modes
@@ -282,7 +283,7 @@ def reduce_modal(full: StateSpace, n_states: int) -> Reduction:
 
     Parameters
     ----------
-    full : StateSpace
+    full : Plant
         Full model with states ``xi_j, xi_dot_j`` (elastic) and the kept others.
     n_states : int
         Total states of the reduced model: the kept states plus an even number.
@@ -307,4 +308,4 @@ def reduce_modal(full: StateSpace, n_states: int) -> Reduction:
     cr = c[:, ks] - c[:, fs] @ xa
     dr = d - c[:, fs] @ xb
     names = tuple(full.states[i] for i in ks)
-    return Reduction(StateSpace(ar, br, cr, dr, names, full.inputs, full.outputs), np.zeros(0), float("nan"), "modal")
+    return Reduction(Plant(ar, br, cr, dr, full.inputs, full.outputs, names, name=full.name), np.zeros(0), float("nan"), "modal")

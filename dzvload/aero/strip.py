@@ -117,27 +117,6 @@ def section_matrix(k: float, a: float, hinge: float | None = None, cl_scale: flo
     return out
 
 
-def datcom_lift_slope(aspect_ratio: float, mach: float, sweep_half_chord: float, kappa: float = 1.0) -> float:
-    """Subsonic wing lift-curve slope [1/rad] (USAF DATCOM 4.1.3.2, Helmbold-Diederich form).
-
-    Parameters
-    ----------
-    aspect_ratio : float
-        b^2 / S [-].
-    mach : float
-        Mach number, < 1.
-    sweep_half_chord : float
-        Sweep of the half-chord line [rad].
-    kappa : float
-        Section lift slope over 2 pi [-].
-    """
-    if not 0.0 <= mach < 1.0:
-        raise InputError("flight.mach", mach, "strip theory is subsonic: 0 <= Mach < 1")
-    beta2 = 1.0 - mach * mach
-    a = aspect_ratio
-    return 2 * np.pi * a / (2.0 + np.sqrt(a * a * beta2 / kappa**2 * (1.0 + np.tan(sweep_half_chord) ** 2 / beta2) + 4.0))
-
-
 @dataclass
 class Strips:
     """Streamwise aerodynamic strips and their spline to the structural DOFs.

@@ -42,9 +42,9 @@ def case_report(ac, m) -> dict:
     """JSON-friendly summary of one built mass case (SI units)."""
     import numpy as np
 
-    from dzvload.aero.pipeline import response_peaks
+    from dzvload.models.statespace import response_peaks
 
-    peaks = response_peaks(m.full, "eta_z_law", (1.0, 30.0))
+    peaks = response_peaks(m.full, "elevator", "eta_z_law", 1.0, 30.0, n=600)
     out = {
         "mass_case": m.case.number,
         "fuel_fraction": m.case.fuel_fraction,
@@ -68,7 +68,8 @@ def case_report(ac, m) -> dict:
 
 def _plant(ac, m, reduced: bool, sas: bool = False):
     """The built plant; with ``sas`` its meta carries SAS gains designed on it and the 1 g loads."""
-    from dzvload.aero.coupled import to_plant
+    from dataclasses import replace
+
     from dzvload.aero.trim import LOAD_NAMES
 
     ss = m.reduced.model if reduced else m.full
@@ -78,7 +79,7 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
             "speed_m_s": ac.flight.speed, "dynamic_pressure_pa": ac.flight.q, "mach": ac.flight.mach,
             "static_loads": {k: float(v) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)},
             "elastic_states": [s for s in ss.states if s.startswith("xi")]}   # for dzvload sweep's plant.modes
-    plant = to_plant(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
+    plant = replace(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
     if sas:
         import numpy as np
 
@@ -87,7 +88,7 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
         g = design_sas_gains_full(plant)
         gm = {f"tau_{tau:g}_s": [None if not np.isfinite(v) else round(float(v), 4) for v in sas_gain_margins(plant, g, tau)]
               for tau in (0.0, 0.05)}
-        plant = to_plant(ss, name=plant.name, meta=dict(meta, sas_gains=g, sas_design="design_sas_gains_full",
+        plant = replace(ss, name=plant.name, meta=dict(meta, sas_gains=g, sas_design="design_sas_gains_full",
                                                         sas_gain_margins_db=gm))
     return plant
 

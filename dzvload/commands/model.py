@@ -77,7 +77,7 @@ def _text(s: dict) -> str:
         f"  trim: alpha0 {s['trim']['alpha0_rad'] * 57.29578:.2f} deg, elevator0 {s['trim']['elevator0_rad'] * 57.29578:.2f} deg, "
         f"thrust {s['trim']['thrust_N'] / 1e3:.1f} kN",
         f"  SAS gains: k_alpha {s['sas_gains']['k_alpha']:.4f}, k_q {s['sas_gains']['k_q']:.4f} s;  "
-        f"CAS gains: k_alpha {s['cas_gains']['k_alpha']:.4f}, k_p {s['cas_gains']['k_p']:.4f} s, k_i {s['cas_gains']['k_i']:.4f}",
+        f"CAS gains: k_alpha {s['cas_gains']['k_alpha']:.4f}, kp {s['cas_gains']['kp']:.4f} s, ki {s['cas_gains']['ki']:.4f}",
     ]
     rows = [[m["kind"] + (f" {m['mode']}" if m["mode"] else ""), f"{m['real']:.4f}", f"{m['imag']:.4f}", f"{m['wn']:.3f}",
              f"{m['wn'] / 6.283185307:.3f}", f"{m['zeta']:.3f}"] for m in s["modes"]]

@@ -7,9 +7,10 @@ conventional aircraft in this sign convention):
 
       elevator_cmd = pilot + k_alpha * alpha + k_q * q
 
-* CAS (pitch-rate command: PI on the pitch-rate error, plus the alpha feedback)::
+* CAS (pitch-rate command: PI on the pitch-rate error, plus the alpha feedback), in the
+  convention of :func:`dzvload.sim.cas`::
 
-      elevator_cmd = k_alpha * alpha + k_p * (q - q_cmd) + k_i * integral(q - q_cmd) dt
+      elevator_cmd = kp * (q_cmd - q) + ki * integral(q_cmd - q) dt + k_alpha * alpha
 
 The actuator is a first-order servo ``d(elevator)/dt = (elevator_cmd - elevator) / tau``
 (the nonlinear rate and position limits belong to :mod:`dzvload.sim`; the linear loops
@@ -147,8 +148,9 @@ def design_cas_gains(plant: Plant, frequency: float, damping: float, integrator_
     Returns
     -------
     dict
-        ``k_alpha`` [rad/rad], ``k_p`` [rad/(rad/s)], ``k_i`` [rad/rad] for
-        ``elevator = k_alpha*alpha + k_p*(q - q_cmd) + k_i*integral(q - q_cmd) dt``.
+        ``kp`` [rad/(rad/s)], ``ki`` [rad/rad], ``k_alpha`` [rad/rad] for
+        ``elevator = kp*(q_cmd - q) + ki*integral(q_cmd - q) dt + k_alpha*alpha``, the
+        arguments of :func:`dzvload.sim.cas`.
     """
     A2, B2, apw = short_period(plant)
     A3 = np.zeros((3, 3))
@@ -157,7 +159,7 @@ def design_cas_gains(plant: Plant, frequency: float, damping: float, integrator_
     B3 = np.vstack([B2, [[0.0]]])
     poles = _pair(frequency, damping) + [complex(-float(integrator_pole), 0.0)]
     K = acker(A3, B3, poles)
-    return {"k_alpha": float(-K[0] / apw), "k_p": float(-K[1]), "k_i": float(-K[2])}
+    return {"kp": float(K[1]), "ki": float(K[2]), "k_alpha": float(-K[0] / apw)}
 
 
 def _rows(plant: Plant, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -198,7 +200,7 @@ def _loop(plant: Plant, gains: dict[str, float], tau: float, law: str) -> Plant:
     ca, da = _rows(plant, "alpha")
     cq, dq = _rows(plant, "q")
     ka = float(gains["k_alpha"])
-    kq = float(gains["k_q"] if law == "sas" else gains["k_p"])
+    kq = float(gains["k_q"]) if law == "sas" else -float(gains["kp"])
     nn = n + (1 if law == "sas" else 2)
     Acl = np.zeros((nn, nn))
     Bcl = np.zeros((nn, 1))
@@ -212,7 +214,7 @@ def _loop(plant: Plant, gains: dict[str, float], tau: float, law: str) -> Plant:
         inp = ("pilot",)
         integ: tuple[str, ...] = ()
     else:
-        ki = float(gains["k_i"])
+        ki = -float(gains["ki"])
         ith = plant.index("theta", "state")
         Acl[n, ith] += ki / tau
         Acl[n, n + 1] = -ki / tau

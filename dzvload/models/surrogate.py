@@ -60,9 +60,10 @@ from dzvload.errors import ModelError
 from dzvload.models.aircraft_config import AircraftConfig, MassCaseSpec, load_aircraft_config
 from dzvload.models.atmosphere import G0, FlightCondition, flight_condition
 from dzvload.models.beam import Beam, normal_modes, uniform_mesh
+from dzvload.models.datcom import datcom_lift_slope
 from dzvload.models.statespace import ETA_Z_LAW_WEIGHTS, LOAD_OUTPUTS, Plant
 
-__all__ = ["MassCase", "build_mass_cases", "build_mass_case", "load_aircraft_config", "datcom_lift_slope"]
+__all__ = ["MassCase", "build_mass_cases", "build_mass_case", "load_aircraft_config"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,8 +86,9 @@ class MassCase:
         ``k_alpha`` [rad/rad], ``k_q`` [rad/(rad/s)] of the SAS law
         ``elevator = pilot + k_alpha*alpha + k_q*q``.
     cas_gains : dict
-        ``k_alpha`` [rad/rad], ``k_p`` [rad/(rad/s)], ``k_i`` [rad/rad] of the CAS law
-        ``elevator = k_alpha*alpha + k_p*(q - q_cmd) + k_i*integral(q - q_cmd) dt``.
+        ``kp`` [rad/(rad/s)], ``ki`` [rad/rad], ``k_alpha`` [rad/rad] of the CAS law
+        ``elevator = kp*(q_cmd - q) + ki*integral(q_cmd - q) dt + k_alpha*alpha``
+        (the arguments of :func:`dzvload.sim.cas`).
     info : dict
         Mass, centre of gravity, inertia, trim, static margins, in-vacuo modes
         (JSON-friendly; SI units, names say which).
@@ -149,36 +151,6 @@ class _Planform:
 def _leggauss(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre points and weights on [-1, 1] (cached: the builder asks for the same few n)."""
     return np.polynomial.legendre.leggauss(n)
-
-
-def datcom_lift_slope(aspect_ratio: float, mach: float, tan_half_chord_sweep: float, kappa: float) -> float:
-    """Lift-curve slope of a wing, DATCOM (Helmbold-Diederich/Polhamus) formula.
-
-    CL_alpha = 2 pi A / (2 + sqrt(4 + (A beta / kappa)² (1 + tan² Lambda_c/2 / beta²)))
-
-    Parameters
-    ----------
-    aspect_ratio : float
-        A = b²/S [-].
-    mach : float
-        Mach number [-] (beta = sqrt(1 - M²)).
-    tan_half_chord_sweep : float
-        tan of the half-chord sweep [-].
-    kappa : float
-        Section lift slope over 2 pi [-].
-
-    Returns
-    -------
-    float
-        [1/rad], referred to S.
-
-    References
-    ----------
-    USAF Stability and Control DATCOM, section 4.1.3.2; Raymer, *Aircraft Design*, Eq. 12.6.
-    """
-    beta = math.sqrt(1.0 - mach * mach)
-    a = aspect_ratio
-    return 2.0 * math.pi * a / (2.0 + math.sqrt(4.0 + (a * beta / kappa) ** 2 * (1.0 + tan_half_chord_sweep**2 / beta**2)))
 
 
 def _ell_f(eta: np.ndarray) -> np.ndarray:

@@ -309,25 +309,10 @@ def _controller(study, spec: Optional[S.MassCaseSpec], default, i_where: str):
     if spec is not None and spec.cas is not None:
         g = spec.cas.model_dump()
     else:
-        g = _surrogate_cas(_attr(default, "cas_gains", "cas"))
+        g = _gains(_attr(default, "cas_gains", "cas"), ("kp", "ki", "k_alpha"))
     if not g or "kp" not in g or "ki" not in g:
         raise located(InputError, f"{i_where}.cas", "missing", "CAS gains {kp, ki, k_alpha} (the model gives none)")
     return cas(g["kp"], g["ki"], g.get("k_alpha", 0.0))
-
-
-def _surrogate_cas(gains) -> Optional[dict[str, float]]:
-    """The surrogate's CAS gains in the convention of :func:`dzvload.sim.cas`.
-
-    The surrogate states its law as ``elevator = k_alpha alpha + k_p (q - q_cmd) +
-    k_i int (q - q_cmd) dt``; :func:`dzvload.sim.cas` is ``c = kp (r - q) + ki int (r - q)
-    dt + k_alpha alpha``, so ``kp = -k_p`` and ``ki = -k_i``.
-    """
-    if gains is None:
-        return None
-    g = _gains(gains, ("k_p", "k_i", "k_alpha", "kp", "ki"))
-    if "k_p" in g:
-        return {"kp": -g["k_p"], "ki": -g.get("k_i", 0.0), "k_alpha": g.get("k_alpha", 0.0)}
-    return g
 
 
 def build_actuator(study):
