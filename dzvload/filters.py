@@ -10,10 +10,10 @@ A :class:`Filter` is a rational transfer function ``N(s) / D(s)`` with the same 
   ``theta_n(s) = sum_k (2n-k)! / (2^(n-k) k! (n-k)!) s^k`` and ``k`` set by the normalisation,
   as in ``scipy.signal.bessel``: ``"delay"`` (k = 1, group delay 1/w_c at DC), ``"phase"``
   (k = theta_n(0)^(1/n), phase midpoint at w_c), ``"mag"`` (|H(j w_c)| = 1/sqrt(2)).
-  Eq. 22 as printed matches none of them (NOTES.md item 4): give it with :func:`from_tf`.
+  Eq. 22 as printed matches none of them (docs/paper-notes.md, item 4): give it with :func:`from_tf`.
 * Notch, Eq. 23 ``(s^2 + w^2) / (s^2 + Q w s + w^2)``, optionally times the roll-off
   ``w / (s + w)`` of Eq. 24 (unit DC gain, denominator constant w^3). Eq. 25 as printed has
-  DC gain 5.94 (NOTES.md item 3); it can be given with :func:`from_tf`, which warns.
+  DC gain 5.94 (docs/paper-notes.md, item 3); it can be given with :func:`from_tf`, which warns.
 
 The designs are written with numpy (poles and polynomials in closed form) so that the CLI
 answers fast; tests check them against ``scipy.signal.butter`` / ``bessel(analog=True)``.
@@ -462,7 +462,7 @@ def notch(omega: float, q: float, rolloff: bool = True) -> Filter:
     -------
     Filter
         Unit DC gain. With w_p = 5.94 and Q w_p = 2 (Q = 0.3367) and roll-off:
-        ``(5.94 s^2 + 209.6) / (s^3 + 7.94 s^2 + 47.16 s + 209.6)`` (cf. Eq. 25, NOTES.md item 3).
+        ``(5.94 s^2 + 209.6) / (s^3 + 7.94 s^2 + 47.16 s + 209.6)`` (cf. Eq. 25, docs/paper-notes.md, item 3).
     """
     wp = _positive("omega", omega)
     qq = _positive("q", q, unit="-")

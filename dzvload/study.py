@@ -31,7 +31,7 @@ from dzvload.sweepspec import SweepSpec
 from dzvload.validation import Located, error_from_validation
 from dzvload.yamlio import parse_yaml
 
-#: Standard plant output names (see docs/architecture.md, ``dzvload.models``).
+#: Standard plant output names (see :mod:`dzvload.models.statespace`).
 STANDARD_OUTPUTS = (
     "alpha", "q", "theta", "nz_cg", "nz_tip_left", "nz_tip_right", "eta_z_law",
     "Fx", "Fy", "Fz", "Mx", "My", "Mz",
@@ -497,7 +497,7 @@ class ReportSpec(_Model):
     """Options of report.md."""
 
     title: Optional[str] = Field(None, description="Title of report.md (default: the study name).")
-    claims: bool = Field(True, description="Check the paper's claims C1-C6 (NOTES.md) on the results.")
+    claims: bool = Field(True, description="Check the paper's claims C1-C6 (docs/paper-notes.md) on the results.")
     roles: Roles = Field(default_factory=Roles, description="Controller roles for the claims.")
     mode_driven: Optional[list[str]] = Field(
         None, description="Loads taken as mode-driven in C2/C4 (default: the half of the loads with the largest oscillation index)."

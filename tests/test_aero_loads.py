@@ -1,5 +1,5 @@
 """Wing-root cut loads of the aeroelastic chain: force summation against two independent
-recoveries (issue 6, step 4; Eq. 11-16).
+recoveries (Eq. 11-16).
 
 - Force summation (FS, the model's outputs): aerodynamic + d'Alembert loads of the grids
   outboard of the cut, ``R_o (F - M Phi eta'')``.

@@ -1,4 +1,4 @@
-"""Modes from files in the aircraft YAML (``modes.file``, issue 6 step 1): round trip against
+"""Modes from files in the aircraft YAML (``modes.file``): round trip against
 the beam FE path, the lumped-mass variant, and bad input."""
 
 import os

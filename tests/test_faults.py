@@ -285,12 +285,24 @@ def test_a_truncated_model_file_is_exit_2(tmp_path, capsys, suffix):
 
 
 # ------------------------------------------------------------------ interrupts
+def _catches(pid: int, sig: int) -> bool:
+    """Whether process *pid* has a handler for *sig* (the SigCgt mask of /proc/PID/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    return False
+
+
 @pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted (SIGINT)"),
                                             (signal.SIGTERM, 143, "terminated (SIGTERM)")])
 def test_an_interrupt_says_so_and_leaves_nothing(tmp_path, sig, code, word):
-    study = _study(tmp_path, simulation={"duration_s": 20.0, "dt_s": 0.005})
+    # long enough that the run is under way whenever the signal comes (minutes of work)
+    study = _study(tmp_path, simulation={"duration_s": 600.0, "dt_s": 0.001})
     proc = _console(["run", study, "-o", tmp_path / "out"], cwd=tmp_path)
-    time.sleep(2.5)  # imports done, under way
+    deadline = time.time() + 60
+    while not _catches(proc.pid, signal.SIGTERM) and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)  # until the CLI's handlers are in place
+    time.sleep(0.5)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err

@@ -48,7 +48,7 @@ def test_bessel_matches_scipy(order, norm):
 
 
 def test_bessel_second_order_and_eq22():
-    # NOTES.md item 4: phase-normalised 10.29 s, -3 dB at 5.94: 57.09/(s^2 + 13.09 s + 57.09);
+    # docs/paper-notes.md, item 4: phase-normalised 10.29 s, -3 dB at 5.94: 57.09/(s^2 + 13.09 s + 57.09);
     # Eq. 22 (10.8 s) is none of the standard normalisations.
     phase = filters.bessel(2, W0, "phase")
     assert phase.den[1] == pytest.approx(math.sqrt(3) * W0, rel=1e-13) and round(phase.den[1], 2) == 10.29
@@ -70,7 +70,7 @@ def test_notch_eq23_eq24_and_printed_eq25():
     assert abs(f.freqresp(W0)) < 1e-12  # the notch
     plain = filters.notch(W0, q, rolloff=False)
     assert plain.order == 2 and abs(plain.freqresp(1e3)) == pytest.approx(1.0, abs=1e-5)
-    # Eq. 25 as printed: DC gain 5.94 -> warning and a flag (NOTES.md item 3)
+    # Eq. 25 as printed: DC gain 5.94 -> warning and a flag (docs/paper-notes.md, item 3)
     with pytest.warns(DCGainWarning):
         e25 = filters.from_tf([5.94, 2.97, 209.6], [1.0, 7.94, 47.16, 35.28])
     assert e25.dc_gain == pytest.approx(209.6 / 35.28) and round(e25.dc_gain, 2) == 5.94

@@ -136,7 +136,7 @@ def test_dzv_zeros_against_lambert_w():
 
 
 def test_eq18_printed_delay_cancels_another_mode():
-    # NOTES.md item 2: the printed T = 0.4020 s does not cancel 5.94 rad/s.
+    # docs/paper-notes.md, item 2: the printed T = 0.4020 s does not cancel 5.94 rad/s.
     A, T = dazv(W0, 0.1, 0.25)
     assert T == pytest.approx(0.8121, abs=1e-4)
     s18 = from_params(0.4254, 0.4020, 0.25)

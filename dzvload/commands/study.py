@@ -78,18 +78,19 @@ def run_study(
         if not quiet:
             for w in res.warnings:
                 (progress.console.print if progress is not None else (lambda m: typer.echo(m, err=True)))(f"warning: {w}")
-        if progress is not None:
-            progress.update(task, advance=1, description=f"simulate {res.n_cases} cases")
-        t0 = time.perf_counter()
-        out = runner.simulate_cases(res)
-        timings["simulate"] = time.perf_counter() - t0
-        if progress is not None:
-            progress.update(task, advance=1, description="metrics")
-        t0 = time.perf_counter()
-        rows = runner.compute_metrics(res, out) + runner.extra_metrics(res, out)
-        timings["metrics"] = time.perf_counter() - t0
-        if progress is not None:
-            progress.update(task, advance=1, description="write")
+        clock = {"stage": None, "t": time.perf_counter()}
+
+        def on_stage(name: str) -> None:
+            now = time.perf_counter()
+            if clock["stage"] is not None:
+                timings[clock["stage"]] = now - clock["t"]
+            clock.update(stage=name, t=now)
+            if progress is not None:
+                label = f"simulate {res.n_cases} cases" if name == "simulate" else name
+                progress.update(task, advance=1, description=label)
+
+        out, rows = runner.run(res, progress=on_stage)
+        on_stage("write")
         write_results(res, out, rows, target, path, text, plots=plots, timings=timings, force=force)
         if progress is not None:
             progress.update(task, advance=1)

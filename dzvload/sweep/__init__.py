@@ -1,4 +1,4 @@
-"""Sweeps, robustness studies and shaper tuning over the case matrix (issue 7).
+"""Sweeps, robustness studies and shaper tuning over the case matrix.
 
 Modules: :mod:`~dzvload.sweepspec` (the ``sweep`` section of a study),
 :mod:`~dzvload.sweep.sampling` (grids, Monte Carlo, Latin hypercube),

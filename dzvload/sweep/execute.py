@@ -238,7 +238,7 @@ def plan(
     if spec is None:
         spec = getattr(study, "sweep", None)
         if spec is None:
-            raise InputError("sweep", None, "a sweep section in the study (see docs/architecture.md, Sweeps)")
+            raise InputError("sweep", None, "a sweep section in the study (README, Sweeps; its fields: dzvload schema)")
     if not isinstance(spec, SweepSpec):
         spec = SweepSpec.model_validate(spec.model_dump() if hasattr(spec, "model_dump") else spec)
     signals = tuple(signals or spec.signals or default_signals(study))
