@@ -56,7 +56,7 @@ def main(argv=None) -> int:
                      "loads_1g": {k: round(float(v), 0) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)}},
             "time_s": {k: round(v, 3) for k, v in m.timings.items()},
         })
-    out = {"aircraft": cfg.name, "speed_m_s": round(ac.flight.speed, 3), "dynamic_pressure_pa": ac.flight.q,
+    out = {"aircraft": cfg.name, "speed_m_s": round(ac.flight.speed, 3), "dynamic_pressure_pa": ac.flight.dynamic_pressure,
            "build_all_cases_s": round(wall, 2), "reduce_states": n_red, "cases": cases}
     path = Path(__file__).with_name("aero_results.json")
     path.write_text(json.dumps(out, indent=2) + "\n")

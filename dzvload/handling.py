@@ -34,7 +34,8 @@ Actuator (signals ``elevator`` [rad], ``elevator_rate`` [rad/s]): ``peak_positio
 ``peak_rate``, and the time spent at the position and rate limits (``|x| >= (1 - rtol) *
 limit``, measured exactly on the piecewise-linear signal), ``time_at_position_limit``,
 ``time_at_rate_limit`` [s]. The runner already writes ``peak``, ``peak_rate``,
-``time_rate_limited`` and ``time_saturated`` (left Riemann sums), so
+``time_rate_limited`` and ``time_saturated`` (the same measure,
+:func:`dzvload.metrics.time_at_limit`, with its default tolerance), so
 :func:`compute_extra_metrics` leaves these rows out unless ``actuator=True``.
 
 Fatigue (wing-root loads): damage-equivalent load ``del`` and its reduction against the
@@ -58,7 +59,7 @@ import numpy as np
 
 from dzvload.errors import InputError
 from dzvload.fatigue import DEFAULT_N_EQ, DEFAULT_WOHLER_M, damage_equivalent_load
-from dzvload.metrics import reduction
+from dzvload.metrics import reduction, time_at_limit
 
 #: Wing-root load channels and their SI units.
 LOAD_UNITS: dict[str, str] = {"Fx": "N", "Fy": "N", "Fz": "N", "Mx": "N*m", "My": "N*m", "Mz": "N*m"}
@@ -288,43 +289,6 @@ def phase_delay(element: Any, w_ref: float | None = None) -> float:
 
 
 # --------------------------------------------------------------------------- actuator
-def time_at_level(t, x, level: float) -> float:
-    """Time a piecewise-linear signal spends at or beyond ``±level``.
-
-    Parameters
-    ----------
-    t : array_like, shape (n,)
-        Time [s].
-    x : array_like, shape (n,)
-        Signal, linear between samples.
-    level : float
-        Threshold on ``|x|``, > 0, same unit as *x*.
-
-    Returns
-    -------
-    float
-        Measure of ``{t : |x(t)| >= level}`` [s].
-    """
-    tt, xx = _check_pair(t, x, "limited signal")
-    if not level > 0:
-        raise InputError("level", level, "a limit > 0")
-    h = np.diff(tt)
-
-    def above(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        # fraction of each linear segment a->b where the value is >= level
-        both = (a >= level) & (b >= level)
-        one = (a >= level) ^ (b >= level)
-        frac = np.zeros_like(a)
-        frac[both] = 1.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f = np.where(a >= level, (a - level) / (a - b), (b - level) / (b - a))
-        frac[one] = f[one]
-        return frac
-
-    a, b = xx[:-1], xx[1:]
-    return float(np.sum(h * (above(a, b) + above(-a, -b))))
-
-
 def actuator_metrics(t, position, rate, position_limit: float | None = None,
                      rate_limit: float | None = None, rtol: float = 1e-3) -> dict[str, float]:
     """Peak deflection and rate, and the time spent at the actuator's limits.
@@ -354,9 +318,9 @@ def actuator_metrics(t, position, rate, position_limit: float | None = None,
     _, rt = _check_pair(t, rate, "elevator_rate")
     out = {"peak_position": float(np.max(np.abs(pos))), "peak_rate": float(np.max(np.abs(rt)))}
     if position_limit is not None:
-        out["time_at_position_limit"] = time_at_level(tt, pos, (1 - rtol) * position_limit)
+        out["time_at_position_limit"] = float(time_at_limit(tt, pos, -position_limit, position_limit, rtol))
     if rate_limit is not None:
-        out["time_at_rate_limit"] = time_at_level(tt, rt, (1 - rtol) * rate_limit)
+        out["time_at_rate_limit"] = float(time_at_limit(tt, rt, -rate_limit, rate_limit, rtol))
     return out
 
 

@@ -31,8 +31,9 @@ response delay
     (in closed form: between two sample lags ``rho`` is a linear function over the
     root of a quadratic, whose stationary point solves a linear equation).
 time at limit
-    Time during which a signal is at (or beyond) a limit, within a relative tolerance:
-    each sample ``n`` stands for the interval ``[t_n, t_{n+1})`` (left Riemann sum).
+    Time during which a signal is at (or beyond) a limit, within a relative tolerance,
+    measured exactly on the signal linear between its samples. Against the continuous
+    signal the error is below one step at each entry into or exit from the limit.
 oscillation index
     ``TV(y) / (2 (max y - min y)) - 1`` (dimensionless). A response that starts and
     ends at the same value has ``TV >= 2 (max - min)``; the index is 0 when the
@@ -147,6 +148,11 @@ def time_at_limit(
 ) -> np.ndarray:
     """Time [s] during which ``y`` is at or beyond ``lower`` or ``upper``.
 
+    ``y`` is taken as linear between its samples (as everywhere in dzvload), and the
+    measure of ``{t : y(t) >= upper'} U {t : y(t) <= lower'}`` is exact for that
+    interpolant: a segment wholly beyond a threshold counts whole, a segment that crosses
+    it counts from the crossing.
+
     Parameters
     ----------
     t : array_like, shape (N,)
@@ -156,21 +162,34 @@ def time_at_limit(
     lower, upper : float
         Limits, ``lower < upper`` (e.g. -30 deg and +30 deg in rad; -inf/inf: none).
     rtol : float
-        Relative tolerance: ``y >= upper - rtol |upper|`` counts as at the limit.
+        Relative tolerance: the thresholds are ``upper' = upper - rtol |upper|`` and
+        ``lower' = lower + rtol |lower|``.
 
     Returns
     -------
     numpy.ndarray, shape (...)
-        ``sum_n (t[n+1] - t[n]) [y[n] at a limit]`` for ``n = 0 .. N-2`` [s].
+        The measure [s].
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
-    at = np.zeros(y.shape, dtype=bool)
+    h = np.diff(t)
+    a, b = y[..., :-1], y[..., 1:]
+    total = np.zeros(y.shape[:-1])
     if np.isfinite(upper):
-        at |= y >= upper - rtol * abs(upper)
+        total = total + np.sum(h * _fraction_beyond(a, b, upper - rtol * abs(upper)), axis=-1)
     if np.isfinite(lower):
-        at |= y <= lower + rtol * abs(lower)
-    return np.sum(at[..., :-1] * np.diff(t), axis=-1)
+        total = total + np.sum(h * _fraction_beyond(-a, -b, -(lower + rtol * abs(lower))), axis=-1)
+    return total
+
+
+def _fraction_beyond(a: np.ndarray, b: np.ndarray, level: float) -> np.ndarray:
+    """Fraction of each linear segment ``a -> b`` on which the value is ``>= level``."""
+    ina, inb = a >= level, b >= level
+    frac = (ina & inb).astype(float)
+    one = ina ^ inb
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.where(ina, (a - level) / (a - b), (b - level) / (b - a))
+    return np.where(one, f, frac)
 
 
 def oscillation_index(y: np.ndarray) -> np.ndarray:

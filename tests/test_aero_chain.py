@@ -31,7 +31,7 @@ def test_static_loads_force_summation_equals_mode_displacement(bwb):
     assert np.allclose(fs, md, rtol=1e-5, atol=1e-5 * np.max(np.abs(fs)))
     assert fs[2] > 0 and fs[3] > 0          # net upward shear and bending on the outboard wing at 1g
     # lift balances weight
-    assert m.trim.cl * ac.flight.q * ac.strips.area.sum() == pytest.approx(m.trim.weight)
+    assert m.trim.cl * ac.flight.dynamic_pressure * ac.strips.area.sum() == pytest.approx(m.trim.weight)
 
 
 def test_full_model_size_and_eq13_states(bwb):

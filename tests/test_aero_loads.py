@@ -115,9 +115,9 @@ def _ma(ac, m, full, w=W, unweighted=False):
     else:
         ma_fit = coupled.fit_output_rows(fit, m.gaf.k, m.gaf.q_hh, q_ma, s_hh, s_ma)
     damp = 2.0 * mod.damping * mod.omega * mod.modal_mass
-    a, b, acc_a, acc_b = coupled.modal_state_space(mod.modal_mass, damp, mod.modal_stiffness, fit, fl.q, fl.speed,
+    a, b, acc_a, acc_b = coupled.modal_state_space(mod.modal_mass, damp, mod.modal_stiffness, fit, fl.dynamic_pressure, fl.speed,
                                                    ac.b_ref)
-    c_aero, d_aero = coupled.output_rows(ma_fit, fit, acc_a, acc_b, fl.q, fl.speed, ac.b_ref)
+    c_aero, d_aero = coupled.output_rows(ma_fit, fit, acc_a, acc_b, fl.dynamic_pressure, fl.speed, ac.b_ref)
     e_phi = element_cut_rows(ac) @ mod.phi
     c = c_aero.copy()
     c[:, :n] += e_phi
@@ -172,9 +172,9 @@ def test_exact_frequency_domain_all_modes_fs_equals_md(bwb):
         kin_o = np.concatenate([kin_m, np.einsum("nid,ld->nil", ac.strips.kin, rows)], axis=2)
         qi, qc, _, _ = generalized_aic(ac.strips, w * ac.b_ref / fl.speed, ac.b_ref, kin_in=kin_m,
                                        kin_out=kin_o, **tk)
-        z = np.diag(modal.modal_mass * (modal.omega**2 - w * w)) - fl.q * qi[:n]
-        eta = np.linalg.solve(z, fl.q * qc[:n])
-        f_rows = fl.q * (qi[n:] @ eta + qc[n:])
+        z = np.diag(modal.modal_mass * (modal.omega**2 - w * w)) - fl.dynamic_pressure * qi[:n]
+        eta = np.linalg.solve(z, fl.dynamic_pressure * qc[:n])
+        f_rows = fl.dynamic_pressure * (qi[n:] @ eta + qc[n:])
         fs = f_rows[:6] + w * w * (r_out @ modal.mass_matrix @ modal.phi @ eta)
         md = e @ modal.phi @ eta
         return fs, md, md + f_rows[6:]

@@ -18,7 +18,6 @@ from dzvload.handling import (
     pitch_rate_metrics,
     rows_to_frame,
     signals_from_timeseries,
-    time_at_level,
 )
 
 
@@ -149,13 +148,6 @@ def test_phase_delay_of_the_library_shapers_closed_forms():
     assert phase_delay(eq18) == pytest.approx((1 - 0.4254) * 1.25 * 0.4020 / 2, rel=1e-6)
 
 
-def test_time_at_level_exact_for_piecewise_linear_and_sine():
-    assert time_at_level([0.0, 1.0, 2.0], [0.0, 2.0, 0.0], 1.0) == pytest.approx(1.0, abs=1e-15)
-    assert time_at_level([0.0, 1.0, 2.0], [0.0, -2.0, -2.0], 1.0) == pytest.approx(1.5, abs=1e-15)
-    t = np.linspace(0.0, 2 * np.pi, 100001)
-    assert time_at_level(t, np.sin(t), 0.5) == pytest.approx(4 * np.pi / 3, abs=1e-6)
-
-
 def test_actuator_metrics_rate_limited_ramp():
     # Position ramps at the rate limit for 0.5 s, holds at the position limit for 1 s.
     rl, pl = np.radians(30.0), np.radians(15.0)
@@ -214,20 +206,3 @@ def test_signals_from_timeseries_splits_keys():
     assert cases[("1", "dzv")]["Fx"].tolist() == [0.0, 3.0, 6.0]
     with pytest.raises(InputError):
         signals_from_timeseries({"time": t, "bad": t})
-
-
-def test_time_at_level_agrees_with_the_runners_riemann_sum_on_a_fine_grid():
-    # Second method: dzvload.metrics.time_at_limit (left Riemann sum of the samples at the
-    # limit) converges to the exact piecewise-linear measure as dt -> 0.
-    from dzvload.metrics import time_at_limit
-
-    t = np.linspace(0.0, 4.0, 400001)
-    x = np.clip(1.3 * np.sin(2.0 * t), -1.0, 1.0)
-    exact = time_at_level(t, x, 1.0 - 1e-9)
-    assert exact == pytest.approx(time_at_limit(t, x, -1.0, 1.0, rtol=1e-9), abs=2 * (t[1] - t[0]))
-    # closed form: |sin 2t| >= 1/1.3 on arcs of (pi - 2 a)/2 per half period pi/2 in t
-    # (a = asin(1/1.3)); [0, 4] s holds two half periods and the start of a third one,
-    # whose arc begins at 2t = 2 pi + a and is cut at 2t = 8. The sampled clip corners
-    # are rounded over one step at each of the 5 arc ends: tolerance 5 dt.
-    a = np.arcsin(1 / 1.3)
-    assert exact == pytest.approx(2 * (np.pi - 2 * a) / 2 + (8.0 - 2 * np.pi - a) / 2, abs=5 * (t[1] - t[0]))

@@ -73,6 +73,29 @@ def test_time_at_limit_sine_closed_form():
     assert metrics.time_at_limit(t, y, -np.inf, np.inf) == 0.0
 
 
+def test_time_at_limit_is_exact_for_the_piecewise_linear_signal():
+    # a triangle 0 -> 2 -> 0 is above 1 for half of [0, 2]; 0 -> -2 -> -2 below -1 for 1.5 s
+    assert metrics.time_at_limit([0.0, 1.0, 2.0], [0.0, 2.0, 0.0], -1.0, 1.0, rtol=0.0) == pytest.approx(1.0, abs=1e-15)
+    assert metrics.time_at_limit([0.0, 1.0, 2.0], [0.0, -2.0, -2.0], -1.0, 1.0, rtol=0.0) == pytest.approx(1.5, abs=1e-15)
+    # asymmetric limits, batched: a ramp -1 -> 3 over 4 s spends 1 s above 2 and 0.5 s below -0.5
+    y = np.array([[-1.0, 3.0], [3.0, -1.0]])
+    np.testing.assert_allclose(metrics.time_at_limit([0.0, 4.0], y, -0.5, 2.0, rtol=0.0), [1.5, 1.5], atol=1e-15)
+    # one sample on the limit between two below counts nothing (a point has no duration)
+    assert metrics.time_at_limit([0.0, 1.0, 2.0], [0.0, 1.0, 0.0], -1.0, 1.0, rtol=0.0) == 0.0
+
+
+def test_time_at_limit_of_a_clipped_sine_against_its_closed_form():
+    # |clip(1.3 sin 2t)| is at 1 where |sin 2t| >= 1/1.3: arcs of (pi - 2 a)/2 per half period
+    # pi/2 in t (a = asin(1/1.3)); [0, 4] s holds two half periods and the start of a third,
+    # whose arc begins at 2t = 2 pi + a and is cut at 2t = 8. The sampled clip corners are
+    # rounded over one step at each of the 5 arc ends: tolerance 5 dt.
+    t = np.linspace(0.0, 4.0, 400001)
+    x = np.clip(1.3 * np.sin(2.0 * t), -1.0, 1.0)
+    a = np.arcsin(1 / 1.3)
+    got = metrics.time_at_limit(t, x, -1.0, 1.0, rtol=1e-9)
+    assert got == pytest.approx(2 * (np.pi - 2 * a) / 2 + (8.0 - 2 * np.pi - a) / 2, abs=5 * (t[1] - t[0]))
+
+
 def test_peak_abs():
     assert metrics.peak_abs(np.array([0.1, -0.7, 0.3])) == pytest.approx(0.7)
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dzvload.errors import ModelError
-from dzvload.models.atmosphere import flight_condition, isa
+from dzvload.models.atmosphere import flight_condition, flight_condition_at_temperature, isa
 from dzvload.models.beam import normal_modes, uniform_mesh
 from dzvload.models.statespace import ETA_Z_LAW_WEIGHTS, Plant, response_peaks
 
@@ -160,6 +160,21 @@ def test_flight_condition_of_the_paper():
         flight_condition(1.2, 11069.0)
     with pytest.raises(ModelError):
         flight_condition(0.85, 100.0)  # above 20 km
+
+
+def test_flight_condition_at_a_given_temperature_is_the_isa_one_at_the_isa_temperature():
+    # Second method: in the isothermal layer (216.65 K) the ISA point of (M, q) has that
+    # temperature, so both constructors must agree; and q = 0.5 rho V^2 by construction.
+    isa_fc = flight_condition(0.85, 11069.0)
+    fc = flight_condition_at_temperature(0.85, 11069.0, 216.65)
+    for name in ("pressure", "density", "speed", "speed_of_sound", "altitude"):
+        assert getattr(fc, name) == pytest.approx(getattr(isa_fc, name), rel=1e-14), name
+    hot = flight_condition_at_temperature(0.85, 11069.0, 250.0)
+    assert hot.pressure == pytest.approx(isa_fc.pressure, rel=1e-15)  # p follows from (M, q) alone
+    assert 0.5 * hot.density * hot.speed**2 == pytest.approx(11069.0, rel=1e-14)
+    assert math.isnan(flight_condition_at_temperature(0.85, 100.0, 216.65).altitude)  # p below the 20 km table
+    with pytest.raises(ModelError):
+        flight_condition_at_temperature(0.85, 11069.0, 0.0)
 
 
 # ----------------------------------------------------------------- beam

@@ -331,6 +331,7 @@ def test_saturation_and_rate_limit_metrics(tmp_path):
     assert _value(rows, "4", "none", "elevator_rate", "time_rate_limited") >= 0.3 - 0.01
     sat = _value(rows, "4", "none", "elevator", "time_saturated")
     assert sat > 0 and np.max(s["elevator"]) == pytest.approx(math.radians(3.0))
-    # second method: the time at the limit from the samples
+    # second method: the steps that begin and end on the limit (the signal is linear between
+    # samples; the steps into and out of the limit add less than rtol of a step)
     at = np.isclose(s["elevator"], math.radians(3.0), rtol=1e-6) | np.isclose(s["elevator"], -math.radians(3.0), rtol=1e-6)
-    assert sat == pytest.approx(0.005 * np.count_nonzero(at[:-1]))
+    assert sat == pytest.approx(0.005 * np.count_nonzero(at[:-1] & at[1:]), abs=1e-5)

@@ -17,27 +17,15 @@ from dzvload.aero import config as cfgmod
 from dzvload.aero.beam import BeamElement, BeamModel, ModalModel, PointMass
 from dzvload.aero.strip import Strips, spline_rows
 from dzvload.errors import InputError, ModelError
+from dzvload.models.atmosphere import FlightCondition, flight_condition_at_temperature
 from dzvload.models.datcom import datcom_lift_slope
 
 _MERGE_TOL = 1e-3
 
 
-@dataclass(frozen=True)
-class FlightCondition:
-    """Mach [-], dynamic pressure q [Pa], speed V [m/s], density rho [kg/m^3], gravity [m/s^2]."""
-
-    mach: float
-    q: float
-    speed: float
-    rho: float
-    gravity: float
-
-
 def flight_condition(f: cfgmod.Flight) -> FlightCondition:
-    """V = Ma * sqrt(gamma R T), rho = 2 q / V^2 (dry air, gamma = 1.4, R = 287.053 J/(kg K))."""
-    a = np.sqrt(1.4 * 287.053 * f.temperature)
-    v = f.mach * a
-    return FlightCondition(f.mach, f.dynamic_pressure, float(v), float(2.0 * f.dynamic_pressure / v**2), f.gravity)
+    """The flight condition of the description (its Mach number, dynamic pressure and temperature)."""
+    return flight_condition_at_temperature(f.mach, f.dynamic_pressure, f.temperature)
 
 
 @dataclass
@@ -48,6 +36,7 @@ class Aircraft:
     beam: BeamModel
     strips: Strips
     flight: FlightCondition
+    gravity: float                # [m/s^2]
     b_ref: float
     station_nodes: dict[str, list[int]]
     component_elements: dict[str, list[int]]
@@ -234,7 +223,7 @@ def build_aircraft(cfg: cfgmod.AircraftFem) -> Aircraft:
         raise InputError("cut.station", cfg.cut.station, f"{cfg.cut.component} has {len(lst)} stations; not the tip")
     cut_node = lst[cfg.cut.station]
     cut_elems, out_nodes = _outboard(beam, comp_elems[cfg.cut.component], cut_node)
-    return Aircraft(cfg, beam, strips, fl, b_ref, station_nodes, comp_elems, sensors, cut_node, cut_elems,
+    return Aircraft(cfg, beam, strips, fl, cfg.flight.gravity, b_ref, station_nodes, comp_elems, sensors, cut_node, cut_elems,
                     out_nodes, fuel_full, s_half, float(ar), cl_alpha)
 
 

@@ -161,7 +161,7 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     fl = ac.flight
     damp = 2.0 * modal.damping * modal.omega * modal.modal_mass
     full = coupled.build(modal.modal_mass, damp, modal.modal_stiffness, fit, load_fit, inertia_cut, sensor_z,
-                         fl.q, fl.speed, ac.b_ref, modal.n_rigid, keep_positions)
+                         fl.dynamic_pressure, fl.speed, ac.b_ref, modal.n_rigid, keep_positions)
     t5 = time.perf_counter()
     red, err = None, {}
     if reduce_states is not None:

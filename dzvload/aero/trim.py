@@ -125,7 +125,7 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
         Modes of the mass case (rigid Tx, Tz, Ry first); more modes, better statics.
     """
     fl = ac.flight
-    q = fl.q
+    q = fl.dynamic_pressure
     phi = modal.phi
     nr = modal.n_rigid
     i_tz, i_ry = modal.rigid_names.index("Tz"), modal.rigid_names.index("Ry")
@@ -135,7 +135,7 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     f_inc, nodal_inc = incidence_loads(ac)
     g_inc = phi.T @ nodal_inc
     n_e = modal.n_modes - nr
-    weight = modal.total_mass * fl.gravity
+    weight = modal.total_mass * ac.gravity
     # unknowns z = [alpha, delta, q_e]
     cols = [i_ry]
     a = np.zeros((n_e + 2, n_e + 2))
@@ -178,7 +178,7 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     f_aero = q * np.einsum("nid,ni->d", kin, f_strip + flap + f_inc)
     tz = np.zeros(ac.n_dof)
     tz[2::6] = 1.0
-    f_grav = -fl.gravity * (modal.mass_matrix @ tz)
+    f_grav = -ac.gravity * (modal.mass_matrix @ tz)
     r_out = cut_resultant(ac.beam, ac.outboard_nodes, ac.cut_node)
     fs = r_out @ (f_aero + f_grav)
     md = element_cut_rows(ac) @ u_el if modal.source == "fe" else None

@@ -76,7 +76,7 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
     meta = {"source": "dzvload.aero", "aircraft": ac.config.name, "mass_case": m.case.number,
             "fuel_fraction": m.case.fuel_fraction, "reduced": reduced,
             "reduction": None if not reduced else m.reduced.method,
-            "speed_m_s": ac.flight.speed, "dynamic_pressure_pa": ac.flight.q, "mach": ac.flight.mach,
+            "speed_m_s": ac.flight.speed, "dynamic_pressure_pa": ac.flight.dynamic_pressure, "mach": ac.flight.mach,
             "static_loads": {k: float(v) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)},
             "elastic_states": [s for s in ss.states if s.startswith("xi")]}   # for dzvload sweep's plant.modes
     plant = replace(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
@@ -156,7 +156,7 @@ def _build(config, mass_case, reduce, method, out, sas, json_out) -> None:
               ", ".join(f"{w:.3f}" for w in r["eta_z_peaks_rad_s"]), f"{r['rfa_error_total']:.2%}",
               f"{r['rom_error_max']:.2%}" if "rom_error_max" in r else "-",
               f"{r['rom_error_eta_z']:.2%}" if "rom_error_eta_z" in r else "-", r["build_time_s"]] for r in rows]
-    typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, q {ac.flight.q:.0f} Pa, V {ac.flight.speed:.2f} m/s")
+    typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, q {ac.flight.dynamic_pressure:.0f} Pa, V {ac.flight.speed:.2f} m/s")
     typer.echo(tabulate(table, headers=head))
     for r in rows:
         if "sas_gains" in r:

@@ -129,3 +129,34 @@ def flight_condition(mach: float, dynamic_pressure: float) -> FlightCondition:
         mach=float(mach), dynamic_pressure=float(dynamic_pressure), altitude=h, pressure=p,
         temperature=t, density=rho, speed_of_sound=a, speed=mach * a,
     )
+
+
+def flight_condition_at_temperature(mach: float, dynamic_pressure: float, temperature: float) -> FlightCondition:
+    """Flight condition from Mach number, dynamic pressure and a given static temperature.
+
+    For an aircraft description that states its temperature rather than an ISA altitude:
+    ``p = q / (0.5 gamma M²)``, ``rho = p / (R T)``, ``V = M sqrt(gamma R T)`` (so that
+    ``0.5 rho V² = q``). *altitude* is the ISA pressure altitude of ``p``, NaN outside 0-20 km.
+
+    Parameters
+    ----------
+    mach : float
+        Mach number [-], 0 < M < 1.
+    dynamic_pressure : float
+        q [Pa] > 0.
+    temperature : float
+        Static temperature [K] > 0.
+    """
+    if not (0.0 < mach < 1.0):
+        raise ModelError("flight.mach", mach, "0 < Mach < 1")
+    if not dynamic_pressure > 0.0:
+        raise ModelError("flight.dynamic_pressure", dynamic_pressure, "a positive value in Pa")
+    if not temperature > 0.0:
+        raise ModelError("flight.temperature", temperature, "a positive value in K")
+    p = dynamic_pressure / (0.5 * GAMMA * mach**2)
+    h = altitude_from_pressure(p) if P20 <= p <= P0 else float("nan")
+    a = math.sqrt(GAMMA * R_AIR * temperature)
+    return FlightCondition(
+        mach=float(mach), dynamic_pressure=float(dynamic_pressure), altitude=h, pressure=p,
+        temperature=float(temperature), density=p / (R_AIR * temperature), speed_of_sound=a, speed=mach * a,
+    )

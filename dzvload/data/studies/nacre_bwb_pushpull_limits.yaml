@@ -9,7 +9,7 @@
 # Seven mass cases (Table 1) x seven feed-forward controllers ahead of the SAS loop
 # (Fig. 6b, switches in position 1), push-pull elevator manoeuvre, elevator limited to
 # +-30 deg and +-30 deg/s (section 5). The aircraft data of the paper are confidential
-# (NOTES.md item 1): this study runs on the documented surrogate, so its numbers are the
+# (docs/paper-notes.md, item 1): this study runs on the documented surrogate, so its numbers are the
 # surrogate's, not Table A.2/A.3's; report.md checks the paper's claims C1-C6 on them.
 # Units: SI, except fields ending in _deg / _deg_s. omega is always rad/s.
 
@@ -44,19 +44,19 @@ controllers:
     params: {order: 2}
     label: Butterworth
 
-  - type: tf                          # Eq. 22 with the coefficients as printed (NOTES.md item 4:
+  - type: tf                          # Eq. 22 with the coefficients as printed (docs/paper-notes.md, item 4:
     num: [35.28]                      # they match no standard 2nd-order Bessel normalisation at
     den: [1.0, 10.8, 35.28]           # 5.94 rad/s, so they are given explicitly)
     label: Bessel
 
   - type: filter                      # Eq. 24: notch (Eq. 23) times the roll-off w_p/(s + w_p), with
     kind: notch                       # w_p = 5.94 rad/s and Q w_p = 2 (Q = 2/5.94). This is Eq. 25
-    omega: 5.94                       # corrected to unit DC gain (NOTES.md item 3): denominator
+    omega: 5.94                       # corrected to unit DC gain (docs/paper-notes.md, item 3): denominator
     params: {q: 0.3367003367003367}   # constant w_p^3 = 209.6, not the printed 35.28 (DC gain 5.94),
     label: Notch                      # and no 2.97 s numerator term.
 
   - type: shaper_params               # Eq. 18 as printed: A = 0.4254, T = 0.4020 s, alpha = 0.25.
-    A: 0.4254                         # NOTES.md item 2: this T does not place the zero at 5.94 rad/s;
+    A: 0.4254                         # docs/paper-notes.md, item 2: this T does not place the zero at 5.94 rad/s;
     T: 0.4020                         # report.md lists the mode it actually cancels.
     alpha: 0.25
     label: DZV Eq. 18
