@@ -33,6 +33,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help as written: units in brackets stay, no type tags beside flags
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 

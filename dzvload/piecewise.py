@@ -130,7 +130,26 @@ class PiecewisePolynomial:
         i = self.piece(t)
         return taylor_shift(self.derivs[i], t - self.breaks[i])
 
-    def __call__(self, t) -> np.ndarray:
-        """Values at the times *t* (same shape)."""
+    def __call__(self, t) -> np.ndarray | float:
+        """Values at the times *t* (same shape; a float for a scalar time).
+
+        Horner's scheme in ``t - breaks[i]`` on the piece's derivatives over factorials:
+        the same operations as the value row of :func:`taylor_shift`, so the same bits.
+        """
+        p = self.degree
+        if np.ndim(t) == 0:  # one time (an integrator's right-hand side): plain floats
+            i = max(int(np.searchsorted(self.breaks, t, side="right")) - 1, 0)
+            x = float(t) - float(self.breaks[i])
+            d = self.derivs[i].tolist()
+            acc = d[p] / math.factorial(p)
+            for m in range(p - 1, -1, -1):
+                acc = acc * x + d[m] / math.factorial(m)
+            return acc
         t = np.asarray(t, dtype=float)
-        return self.derivatives(t.reshape(-1))[:, 0].reshape(t.shape)
+        flat = t.reshape(-1)
+        i = self.piece(flat)
+        x, d = flat - self.breaks[i], self.derivs[i]
+        acc = d[:, p] / math.factorial(p)
+        for m in range(p - 1, -1, -1):
+            acc = acc * x + d[:, m] / math.factorial(m)
+        return acc.reshape(t.shape)

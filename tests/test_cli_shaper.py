@@ -154,3 +154,15 @@ def test_shaper_list(capsys):
     rows = {r["type"]: r for r in json.loads(out)["shapers"]}
     assert set(rows) == {"zv", "zvd", "zvdd", "ei", "ei2", "ei3", "dzv"}
     assert rows["dzv"]["params"]["alpha"]["default"] == 0.25
+
+
+@pytest.mark.parametrize("command, units", [("design-shaper", ["[rad/s]"]), ("analyze-shaper", ["[s]", "[rad/s]"]),
+                                            ("design-filter", ["[rad/s]"])])
+def test_help_keeps_the_units_and_shows_values_only_where_an_option_takes_one(capsys, command, units):
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0
+    for unit in units:
+        assert unit in out, unit
+    assert "<bool>" not in out and "<str>" not in out and "list[str]" not in out
+    flag = next(line for line in out.splitlines() if line.strip().startswith("--json"))
+    assert flag.split()[1] != "BOOLEAN"  # a flag takes no value

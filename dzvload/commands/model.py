@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-model_app = typer.Typer(help="Aircraft models: inspect, build, convert.", no_args_is_help=True)
+model_app = typer.Typer(help="Aircraft models: inspect, build, convert.", no_args_is_help=True, rich_markup_mode=None)
 
 
 def register(app: typer.Typer) -> None:

@@ -121,12 +121,12 @@ def _modes(omegas: list[float], zetas: list[float]) -> Iterator[tuple[float, flo
 
 
 def design_shaper(
-    zeta: List[str] = typer.Option(..., "--zeta", help="Damping ratio of the mode, 0 <= zeta < 1 (repeat for a cascade)."),
-    omega: List[str] = typer.Option(..., "--omega", help="Natural frequency of the mode [rad/s] (repeat for a cascade)."),
-    kind: str = typer.Option("dzv", "--type", help="dzv, zv, zvd, zvdd, ei, ei2 or ei3."),
-    alpha: Optional[str] = typer.Option(None, "--alpha", help="dzv only: lumped fraction of the delay, 0..1 [default 0.25]."),
-    vtol: Optional[str] = typer.Option(None, "--vtol", help="EI family only: tolerated vibration, 0 < Vtol < 1 [default 0.05]."),
-    n_zeros: int = typer.Option(5, "--zeros", min=0, max=50, help="Number of zeros to list."),
+    zeta: List[str] = typer.Option(..., "--zeta", metavar="NUMBER", help="Damping ratio of the mode, 0 <= zeta < 1 (repeat for a cascade)."),
+    omega: List[str] = typer.Option(..., "--omega", metavar="RAD_S", help="Natural frequency of the mode [rad/s] (repeat for a cascade)."),
+    kind: str = typer.Option("dzv", "--type", metavar="KIND", help="dzv, zv, zvd, zvdd, ei, ei2 or ei3."),
+    alpha: Optional[str] = typer.Option(None, "--alpha", metavar="NUMBER", help="dzv only: lumped fraction of the delay, 0..1 [default 0.25]."),
+    vtol: Optional[str] = typer.Option(None, "--vtol", metavar="NUMBER", help="EI family only: tolerated vibration, 0 < Vtol < 1 [default 0.05]."),
+    n_zeros: int = typer.Option(5, "--zeros", metavar="N", min=0, max=50, help="Number of zeros to list."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of the datasheet."),
 ) -> None:
     """Design a zero-vibration shaper for a mode (several --omega: a cascade)."""
@@ -149,13 +149,13 @@ def design_shaper(
 
 
 def analyze_shaper(
-    A: Optional[str] = typer.Option(None, "--A", help="Direct gain A of a D^alpha ZV shaper, 0 <= A <= 1."),
-    T: Optional[str] = typer.Option(None, "--T", help="Overall delay T [s]."),
-    alpha: Optional[str] = typer.Option(None, "--alpha", help="Lumped fraction of the delay, 0..1 [default 0.25]."),
-    amplitudes: Optional[List[str]] = typer.Option(None, "--amplitudes", help="Impulse amplitudes (comma-separated or repeated)."),
-    times: Optional[List[str]] = typer.Option(None, "--times", help="Impulse times [s] (comma-separated or repeated)."),
-    claimed: Optional[str] = typer.Option(None, "--omega", help="Frequency the shaper is said to cancel [rad/s]: check it."),
-    n_zeros: int = typer.Option(5, "--zeros", min=0, max=50, help="Number of zeros to list."),
+    A: Optional[str] = typer.Option(None, "--A", metavar="NUMBER", help="Direct gain A of a D^alpha ZV shaper, 0 <= A <= 1."),
+    T: Optional[str] = typer.Option(None, "--T", metavar="SECONDS", help="Overall delay T [s]."),
+    alpha: Optional[str] = typer.Option(None, "--alpha", metavar="NUMBER", help="Lumped fraction of the delay, 0..1 [default 0.25]."),
+    amplitudes: Optional[List[str]] = typer.Option(None, "--amplitudes", metavar="NUMBERS", help="Impulse amplitudes (comma-separated or repeated)."),
+    times: Optional[List[str]] = typer.Option(None, "--times", metavar="SECONDS", help="Impulse times [s] (comma-separated or repeated)."),
+    claimed: Optional[str] = typer.Option(None, "--omega", metavar="RAD_S", help="Frequency the shaper is said to cancel [rad/s]: check it."),
+    n_zeros: int = typer.Option(5, "--zeros", metavar="N", min=0, max=50, help="Number of zeros to list."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of the datasheet."),
 ) -> None:
     """Tell which mode a shaper given by printed parameters cancels, and its zeros."""
@@ -233,7 +233,7 @@ def _claim(shaper, mode, omega: float, alpha: Optional[float]) -> dict:
 
 
 def design_graph(
-    out: str = typer.Option(".", "--out", help="Directory for design_graph.csv and design_graph.png."),
+    out: str = typer.Option(".", "--out", metavar="DIR", help="Directory for design_graph.csv and design_graph.png."),
     png: bool = typer.Option(True, "--png/--no-png", help="Also draw the PNG (needs matplotlib)."),
 ) -> None:
     """Write the D^alpha ZV design graph (Fig. 1): A and T*w0 vs zeta, alpha = 0..1."""
@@ -248,14 +248,14 @@ def design_graph(
 
 
 def design_filter(
-    kind: str = typer.Option(..., "--type", help="butterworth, bessel, notch or tf."),
-    omega: Optional[str] = typer.Option(None, "--omega", help="Cut-off / notch frequency [rad/s]."),
-    order: Optional[str] = typer.Option(None, "--order", help="Order of butterworth/bessel [default 2]."),
-    norm: Optional[str] = typer.Option(None, "--norm", help="bessel: phase, delay or mag [default phase]."),
-    q: Optional[str] = typer.Option(None, "--q", help="notch: fading factor Q of Eq. 23 (> 0)."),
+    kind: str = typer.Option(..., "--type", metavar="KIND", help="butterworth, bessel, notch or tf."),
+    omega: Optional[str] = typer.Option(None, "--omega", metavar="RAD_S", help="Cut-off / notch frequency [rad/s]."),
+    order: Optional[str] = typer.Option(None, "--order", metavar="N", help="Order of butterworth/bessel [default 2]."),
+    norm: Optional[str] = typer.Option(None, "--norm", metavar="NORM", help="bessel: phase, delay or mag [default phase]."),
+    q: Optional[str] = typer.Option(None, "--q", metavar="NUMBER", help="notch: fading factor Q of Eq. 23 (> 0)."),
     rolloff: bool = typer.Option(True, "--rolloff/--no-rolloff", help="notch: add the roll-off of Eq. 24."),
-    num: Optional[List[str]] = typer.Option(None, "--num", help="tf: numerator, descending powers (comma-separated)."),
-    den: Optional[List[str]] = typer.Option(None, "--den", help="tf: denominator, descending powers (comma-separated)."),
+    num: Optional[List[str]] = typer.Option(None, "--num", metavar="COEFFS", help="tf: numerator, descending powers (comma-separated)."),
+    den: Optional[List[str]] = typer.Option(None, "--den", metavar="COEFFS", help="tf: denominator, descending powers (comma-separated)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of the datasheet."),
 ) -> None:
     """Design a structural filter and print its datasheet (DC gain, poles, -3 dB, delay)."""
@@ -298,7 +298,7 @@ def design_filter(
             typer.echo(flt.datasheet())
 
 
-shaper_app = typer.Typer(help="Shaper table: the designs dzvload knows.", no_args_is_help=True)
+shaper_app = typer.Typer(help="Shaper table: the designs dzvload knows.", no_args_is_help=True, rich_markup_mode=None)
 
 
 @shaper_app.command("list")
