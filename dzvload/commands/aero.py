@@ -18,8 +18,8 @@ def register(app: typer.Typer) -> None:  # pragma: no cover - commands attach to
     """Nothing to add: the commands live in the ``model`` group."""
 
 
-_CONFIG = typer.Option(None, "--config", help="Aircraft FE/aero YAML (default: packaged bwb_fem.yaml).")
-_CASE = typer.Option(None, "--mass-case", help="Mass case number (default: all).")
+_CONFIG = typer.Option(None, "--config", metavar="FILE", help="Aircraft FE/aero YAML (default: packaged bwb_fem.yaml).")
+_CASE = typer.Option(None, "--mass-case", metavar="ID", help="Mass case number (default: all).")
 
 
 def _load(config: Optional[Path]):
@@ -97,13 +97,13 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
 def build_cmd(
     config: Optional[Path] = _CONFIG,
     mass_case: Optional[int] = _CASE,
-    reduce: Optional[int] = typer.Option(None, "--reduce", help="Total states of the reduced model "
+    reduce: Optional[int] = typer.Option(None, "--reduce", metavar="N", help="Total states of the reduced model "
                                          "(flight-mechanics and lag states are always kept)."),
-    method: str = typer.Option("spa", "--method", help="Reduction: spa (balanced singular perturbation of the "
+    method: str = typer.Option("spa", "--method", metavar="METHOD", help="Reduction: spa (balanced singular perturbation of the "
                                "elastic block, stability preserving, exact at DC; default), modal (keep the lowest "
                                "elastic modes, residualise the others) or truncate (balanced truncation: drops the "
                                "quasi-static elastic deflection, not suited to these plants)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Write the plant(s) to FILE.npz "
+    out: Optional[Path] = typer.Option(None, "--out", metavar="FILE", help="Write the plant(s) to FILE.npz "
                                        "(FILE_mc<N>.npz for several mass cases)."),
     sas: bool = typer.Option(False, "--sas", help="Design SAS gains on each written plant "
                              "(dzvload.models.laws.design_sas_gains_full) and store them in its meta."),
@@ -171,7 +171,7 @@ def _build(config, mass_case, reduce, method, out, sas, json_out) -> None:
 def modes_cmd(
     config: Optional[Path] = _CONFIG,
     mass_case: Optional[int] = _CASE,
-    n: int = typer.Option(12, "--n", min=1, help="Elastic modes to list."),
+    n: int = typer.Option(12, "--n", metavar="N", min=1, help="Elastic modes to list."),
     json_out: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Free-free modal table (in vacuo) per mass case: frequency and where the mode moves."""

@@ -96,8 +96,8 @@ def _text(s: dict) -> str:
 
 @model_app.command("info")
 def info(
-    aircraft: Optional[Path] = typer.Option(None, "--aircraft", help="Aircraft YAML (default: built-in NACRE-class BWB surrogate)."),
-    mass_case: Optional[list[int]] = typer.Option(None, "--mass-case", help="Mass case id (repeatable; default: all)."),
+    aircraft: Optional[Path] = typer.Option(None, "--aircraft", metavar="FILE", help="Aircraft YAML (default: built-in NACRE-class BWB surrogate)."),
+    mass_case: Optional[list[int]] = typer.Option(None, "--mass-case", metavar="ID", help="Mass case id (repeatable; default: all)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
 ) -> None:
     """Poles (open loop, SAS), modes, static margin and eta_z-law peaks per mass case."""
@@ -122,9 +122,9 @@ def info(
 
 @model_app.command("export")
 def export(
-    out: Path = typer.Option(..., "--out", help="Directory for one .npz per mass case."),
-    aircraft: Optional[Path] = typer.Option(None, "--aircraft", help="Aircraft YAML (default: built-in surrogate)."),
-    mass_case: Optional[list[int]] = typer.Option(None, "--mass-case", help="Mass case id (repeatable; default: all)."),
+    out: Path = typer.Option(..., "--out", metavar="FILE", help="Directory for one .npz per mass case."),
+    aircraft: Optional[Path] = typer.Option(None, "--aircraft", metavar="FILE", help="Aircraft YAML (default: built-in surrogate)."),
+    mass_case: Optional[list[int]] = typer.Option(None, "--mass-case", metavar="ID", help="Mass case id (repeatable; default: all)."),
 ) -> None:
     """Write the surrogate's plants as .npz files (readable by every dzvload model reader)."""
     from dzvload.errors import InputError

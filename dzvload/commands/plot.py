@@ -17,15 +17,15 @@ def register(app: typer.Typer) -> None:
 
     @app.command("plot")
     def plot(
-        results_dir: Path = typer.Argument(..., help="Results directory written by `dzvload run`."),
+        results_dir: Path = typer.Argument(..., metavar="RESULTS_DIR", help="Results directory written by `dzvload run`."),
         figure: Optional[List[str]] = typer.Option(
-            None, "--figure", "-f",
+            None, "--figure", "-f", metavar="NAME",
             help="Figure to draw (repeatable): design_graph, plant_freqresp, freqresp, controllers, loads, "
                  "total_absorbed, rigid_body, sensitivity, reductions. Default: all, and report.html.",
         ),
-        fmt: str = typer.Option("png", "--format", help="File format: png, svg or pdf."),
+        fmt: str = typer.Option("png", "--format", metavar="FORMAT", help="File format: png, svg or pdf."),
         mass_case: Optional[List[str]] = typer.Option(
-            None, "--mass-case", "-m",
+            None, "--mass-case", "-m", metavar="ID",
             help="Mass case(s) of the per-mass-case figures (repeatable; default 1, 4, 7 where present).",
         ),
     ) -> None:

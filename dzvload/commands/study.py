@@ -119,10 +119,10 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_cmd(
         study: str = typer.Argument(..., metavar="STUDY", help="Study YAML file."),
-        output: Optional[str] = typer.Option(None, "--output", "-o", help="Results directory (default results/<study-stem>)."),
-        baseline: Optional[str] = typer.Option(None, "--baseline", help="Earlier results directory to compare metrics.csv with; exit 1 if any metric moved."),
-        rtol: float = typer.Option(1e-6, "--rtol", help="Relative tolerance of the baseline comparison."),
-        atol: float = typer.Option(1e-9, "--atol", help="Absolute tolerance of the baseline comparison (unit of each metric)."),
+        output: Optional[str] = typer.Option(None, "--output", "-o", metavar="DIR", help="Results directory (default results/<study-stem>)."),
+        baseline: Optional[str] = typer.Option(None, "--baseline", metavar="DIR", help="Earlier results directory to compare metrics.csv with; exit 1 if any metric moved."),
+        rtol: float = typer.Option(1e-6, "--rtol", metavar="NUMBER", help="Relative tolerance of the baseline comparison."),
+        atol: float = typer.Option(1e-9, "--atol", metavar="NUMBER", help="Absolute tolerance of the baseline comparison (unit of each metric)."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no summary line."),
         no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw figures."),
         force: bool = typer.Option(False, "--force", help="Replace an output directory that is not an earlier run result (its whole content)."),
@@ -158,8 +158,8 @@ def register(app: typer.Typer) -> None:
     def compare_cmd(
         dir_a: str = typer.Argument(..., metavar="DIR_A", help="Results directory (old)."),
         dir_b: str = typer.Argument(..., metavar="DIR_B", help="Results directory (new)."),
-        rtol: float = typer.Option(1e-6, "--rtol", help="Relative tolerance."),
-        atol: float = typer.Option(1e-9, "--atol", help="Absolute tolerance (unit of each metric)."),
+        rtol: float = typer.Option(1e-6, "--rtol", metavar="NUMBER", help="Relative tolerance."),
+        atol: float = typer.Option(1e-9, "--atol", metavar="NUMBER", help="Absolute tolerance (unit of each metric)."),
     ) -> None:
         """Compare the metrics.csv of two results directories; exit 1 if any metric differs."""
         from dzvload.report.baseline import compare_metrics, format_diff, read_results_metrics

@@ -145,14 +145,14 @@ def register(app: typer.Typer) -> None:
 
     @app.command("sweep")
     def sweep(
-        study: Path = typer.Argument(..., help="Study YAML file with a sweep section."),
-        output: Path = typer.Option(..., "--output", "-o", help="Output directory (resumed if it holds the same sweep)."),
-        sweep_file: Optional[Path] = typer.Option(None, "--sweep", help="YAML file with the sweep section (instead of the study's)."),
-        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Local worker processes (default: all cores; 1: in this process)."),
-        workers: Optional[int] = typer.Option(None, "--workers", help="Start a Dask LocalCluster with N worker processes."),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786."),
-        scheduler_file: Optional[str] = typer.Option(None, "--scheduler-file", help="Dask scheduler file."),
-        chunk_points: Optional[int] = typer.Option(None, "--chunk-points", help="Sweep points per chunk, rounded up to a multiple of sweep.batch_points (default: sweep.chunk_points or ~2000 cases)."),
+        study: Path = typer.Argument(..., metavar="STUDY", help="Study YAML file with a sweep section."),
+        output: Path = typer.Option(..., "--output", "-o", metavar="DIR", help="Output directory (resumed if it holds the same sweep)."),
+        sweep_file: Optional[Path] = typer.Option(None, "--sweep", metavar="FILE", help="YAML file with the sweep section (instead of the study's)."),
+        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", metavar="N", help="Local worker processes (default: all cores; 1: in this process)."),
+        workers: Optional[int] = typer.Option(None, "--workers", metavar="N", help="Start a Dask LocalCluster with N worker processes."),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://HOST:8786."),
+        scheduler_file: Optional[str] = typer.Option(None, "--scheduler-file", metavar="FILE", help="Dask scheduler file."),
+        chunk_points: Optional[int] = typer.Option(None, "--chunk-points", metavar="N", help="Sweep points per chunk, rounded up to a multiple of sweep.batch_points (default: sweep.chunk_points or ~2000 cases)."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace the results of a different sweep in --output."),
         report: bool = typer.Option(True, "--report/--no-report", help="Write the robustness report (OUTPUT/robustness)."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
@@ -163,12 +163,12 @@ def register(app: typer.Typer) -> None:
 
     @app.command("tune")
     def tune(
-        study: Path = typer.Argument(..., help="Study YAML file with sweep.tune."),
-        output: Path = typer.Option(..., "--output", "-o", help="Directory for tune.json and tune.md."),
-        sweep_file: Optional[Path] = typer.Option(None, "--sweep", help="YAML file with the sweep section (instead of the study's)."),
-        seed: Optional[int] = typer.Option(None, "--seed", help="Optimiser seed (default: sweep.tune.seed or 0)."),
-        maxiter: Optional[int] = typer.Option(None, "--maxiter", help="Differential-evolution generations."),
-        max_delay: Optional[float] = typer.Option(None, "--max-delay", help="Bound on the added equivalent delay [s]."),
+        study: Path = typer.Argument(..., metavar="STUDY", help="Study YAML file with sweep.tune."),
+        output: Path = typer.Option(..., "--output", "-o", metavar="DIR", help="Directory for tune.json and tune.md."),
+        sweep_file: Optional[Path] = typer.Option(None, "--sweep", metavar="FILE", help="YAML file with the sweep section (instead of the study's)."),
+        seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="Optimiser seed (default: sweep.tune.seed or 0)."),
+        maxiter: Optional[int] = typer.Option(None, "--maxiter", metavar="N", help="Differential-evolution generations."),
+        max_delay: Optional[float] = typer.Option(None, "--max-delay", metavar="SECONDS", help="Bound on the added equivalent delay [s]."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
     ) -> None:
         """Tune shaper parameters (omega, zeta, alpha, cascade stages) against a load objective."""
