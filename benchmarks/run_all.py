@@ -224,10 +224,11 @@ NOTES = [
     "`modal` keeps the state in the real eigenvector basis of the unlimited loop (2x2 blocks) and steps the "
     "other actuator modes with their exact rank-one feedback term as a low-rank correction (O(nz) per "
     "case-step, numba kernel, event location compiled too). Both give the same result to ~1e-11 of each peak.",
-    "`method=\"auto\"` is decided by the inputs alone (same input, same output): modal when the dense path is "
-    "estimated above 1 s. The paper study (24 states, 49 x 4001 steps) stays dense: a fresh process would "
-    "pay ~0.5 s for numba's import and the cached kernel's load, more than the whole dense run; within one "
-    "process (sweeps, notebooks, these benchmarks) `method=\"modal\"` is the fast one for every size.",
+    "`method=\"auto\"` is decided by the inputs alone (same input, same output): modal from "
+    "`dzvload.sim.engine.AUTO_MODAL_CASE_STEPS` (200 000) case-steps on. A fresh process pays ~0.2 s for numba's "
+    "import and ~0.5 s for the first modal call (the kernel loaded from its on-disk cache, "
+    "benchmarks/ENGINE_DEFAULT.md), which dense numpy beats only on small problems: the surrogate's paper "
+    "study (49 x 4001 = 196 049 case-steps) stays dense, the chain aircraft's (49 x 20001) goes modal.",
     "`dzvload run` of the paper study misses 2 s by far, but not in the engine: the stages in the table show "
     "the surrogate aircraft's construction (resolve) and the figures (plots) dominate; the engine's "
     "simulate stage is ~0.1-0.3 s. Those stages belong to dzvload.models and dzvload.report.",

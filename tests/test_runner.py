@@ -335,3 +335,25 @@ def test_saturation_and_rate_limit_metrics(tmp_path):
     # samples; the steps into and out of the limit add less than rtol of a step)
     at = np.isclose(s["elevator"], math.radians(3.0), rtol=1e-6) | np.isclose(s["elevator"], -math.radians(3.0), rtol=1e-6)
     assert sat == pytest.approx(0.005 * np.count_nonzero(at[:-1] & at[1:]), abs=1e-5)
+
+
+def test_a_total_peak_without_its_1g_load_says_so(tmp_path):
+    # a user's model with 1 g loads for Mx only: peak: total adds 0 to Fz, and a warning says so
+    A = np.array([[-1.2, 1.0, 0, 0], [-4.0, -1.5, 0, 0], [0, 0, 0, 1], [30.0, 0, -144.0, -1.2]])
+    np.savez(tmp_path / "plant.npz", A=A, B=np.array([[-0.15], [-8.0], [0.0], [20.0]]),
+             C=np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 2.0e6, 0], [0, 0, 4.0e5, 0]]), D=np.zeros((4, 1)),
+             inputs=["elevator"], outputs=["alpha", "q", "Mx", "Fz"])
+    study = {"name": "own", "aircraft": {"file": "plant.npz"},
+             "mass_cases": [{"id": 1, "sas": {"k_alpha": 0.5, "k_q": 0.2}, "static_loads": {"Mx": 1.0e6}}],
+             "controllers": [{"type": "none"}], "maneuver": {"type": "push_pull", "push_deg": -2, "pull_deg": 2},
+             "simulation": {"duration_s": 10.0, "dt_s": 0.002}, "metrics": {"peak": "total"}}
+    res, _ = runner.load_and_resolve(_write(tmp_path, study))
+    (note,) = [w for w in res.warnings if "static_loads" in w]
+    assert note.startswith("mass_cases[0].static_loads: no 1 g value of Fz;") and "Mx" not in note
+    _, rows = runner.run(res)
+    fz = _value(rows, "1", "none", "Fz", "peak")
+    assert _value(rows, "1", "none", "Fz", "peak_total") == fz
+    assert _value(rows, "1", "none", "Mx", "peak_total") > 1.0e6
+    study["metrics"]["peak"] = "incremental"
+    res, _ = runner.load_and_resolve(_write(tmp_path, study))
+    assert not [w for w in res.warnings if "static_loads" in w]

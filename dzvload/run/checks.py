@@ -3,7 +3,8 @@
 Which signals are recorded and which the engine must record for the metrics; the study's
 default loads and delay signals narrowed to those the model has; every closed loop stable
 with no limit active, its lightly damped modes resolved by the time step, the engine's
-``|lambda| dt`` bound; a note (no error) when a shaper's delay is shorter than a few steps.
+``|lambda| dt`` bound; a note (no error) when a shaper's delay is shorter than a few steps,
+and one when a total-load peak (``metrics.peak: total``) has no 1 g load to add.
 Every failure is one line at the YAML path (:mod:`dzvload.errors`).
 """
 
@@ -122,4 +123,22 @@ def coarse_delay_notes(study, ctrls: list[FeedForward]) -> list[str]:
                 f"{c.where} ({c.label}); the simulation is exact between samples, the sampled feed-forward "
                 f"signal shows its corners to within one step"
             )
+    return notes
+
+
+def static_load_notes(study, mcs: list[MassCase]) -> list[str]:
+    """One note per mass case whose 1 g loads lack a load that ``peak: total`` adds them to.
+
+    A missing 1 g load counts as 0 (the peak of that load is then its incremental peak); the
+    note names the mass case and the loads, so the tables are not read as total loads.
+    """
+    if study.metrics.peak != "total":
+        return []
+    loads = list(study.metrics.loads or ())
+    notes = []
+    for mc in mcs:
+        missing = [name for name in loads if name not in mc.static_loads]
+        if missing:
+            notes.append(f"{mc.where}.static_loads: no 1 g value of {', '.join(missing)}; metrics.peak: total "
+                         f"adds 0 to {'its' if len(missing) == 1 else 'their'} peaks (give the 1 g loads, or peak: incremental)")
     return notes

@@ -330,16 +330,21 @@ def build_actuator(study):
 
 
 def _static_loads(spec: Optional[S.MassCaseSpec], default) -> dict[str, float]:
-    out = {ld: 0.0 for ld in S.LOADS}
+    """The 1 g loads the model or the study gives (the study's win), in the order of ``S.LOADS``.
+
+    A load neither gives is absent, not 0: :func:`dzvload.run.checks.static_load_notes`
+    tells a total-load study so.
+    """
+    got: dict[str, float] = {}
     d = _attr(default, "static_loads") if default is not None else None
     if d is not None:
         if isinstance(d, dict):
-            out.update({k: float(v) for k, v in d.items() if k in out})
+            got.update({k: float(v) for k, v in d.items() if k in S.LOADS})
         else:
-            out.update({k: float(getattr(d, k)) for k in S.LOADS if hasattr(d, k)})
+            got.update({k: float(getattr(d, k)) for k in S.LOADS if hasattr(d, k)})
     if spec is not None and spec.static_loads is not None:
-        out.update(spec.static_loads)
-    return out
+        got.update(spec.static_loads)
+    return {k: got[k] for k in S.LOADS if k in got}
 
 
 def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] = None) -> list[MassCase]:

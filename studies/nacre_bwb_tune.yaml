@@ -1,0 +1,1 @@
+../dzvload/data/studies/nacre_bwb_tune.yaml
