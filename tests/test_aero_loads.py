@@ -228,6 +228,21 @@ def test_state_space_all_modes_fs_equals_md_and_md_converges():
     assert np.max(errs[6]) > 1e-2 and np.max(errs[20]) > 1e-3
 
 
+@pytest.mark.parametrize("n_lag", [4, 8])
+def test_roger_fits_build_with_loads_in_equilibrium(n_lag):
+    """rfa: {method: roger} builds end to end (8 lags: the weighted refit of the modal rows
+    differs from Roger's own D by 16 %, but not in value: the refit replaces it), and the
+    plant's force-summation loads equal the mode-acceleration recovery of its motion."""
+    cfg = _coarse_cfg()
+    cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": n_lag})})
+    ac = build_aircraft(cfg)
+    case = select_cases(cfg, 4)[0]
+    m = build_case(ac, case)
+    assert m.fit.kind == "roger" and m.fit_error.total < 0.05
+    full = modal_analysis(ac.beam, case.fuel_fraction, None, 0.0)
+    assert np.all(_rel(_fs(m), _ma(ac, m, full)) < 2e-5)
+
+
 # ------------------------------------------------------------------ the consistent row fit itself (Eq. 10)
 def _synthetic(seed):
     rng = np.random.default_rng(seed)

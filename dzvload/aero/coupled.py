@@ -160,13 +160,39 @@ def fit_output_rows(fit: RationalApprox, ks, q_modal, q_rows, slope_modal=None, 
         Slopes at ``p = 0`` fixed in the fit of ``q_modal`` and to fix in the new rows
         (NaN in free columns), as given to the GAF fit.
     check_tol : float
-        The modal rows are refitted the same way; their ``D`` must match ``fit.d`` to this
-        relative tolerance (else the weights are not those of ``fit``: ModelError).
+        The modal rows are refitted the same way; their values at ``ks`` must match
+        ``fit``'s to this relative tolerance (else ModelError; :func:`consistent_fit`
+        replaces the modal rows instead).
 
     Returns
     -------
     RationalApprox
         Same ``lags`` and ``e`` as ``fit``; ``a0, a1, a2, d`` of the new rows.
+    """
+    modal, rows = consistent_fit(fit, ks, q_modal, q_rows, slope_modal, slope_rows, check_tol=check_tol)
+    if modal is not fit:
+        raise ModelError("rfa", _value_deviation(modal, fit, ks), "the load rows cannot be fitted consistently "
+                         "with the GAF fit (its modal rows are not reproduced by the weighted row fit)")
+    return rows
+
+
+def _value_deviation(a: RationalApprox, b: RationalApprox, ks) -> float:
+    """``max |a(ik) - b(ik)| / max |b(ik)|`` over the reduced frequencies ``ks``."""
+    va, vb = a.evaluate(ks), b.evaluate(ks)
+    return float(np.max(np.abs(va - vb)) / max(float(np.max(np.abs(vb))), 1e-300))
+
+
+def consistent_fit(fit: RationalApprox, ks, q_modal, q_rows, slope_modal=None, slope_rows=None,
+                   check_tol: float = 1e-6) -> tuple[RationalApprox, RationalApprox]:
+    """The GAF fit and the rows of extra outputs, fitted by one linear operator (Eq. 10, 16).
+
+    The modal rows are refitted the way the load rows are (the lags, ``E`` and column
+    weights of ``fit``, see :func:`fit_output_rows`). When the refit reproduces ``fit``'s
+    values at the data's reduced frequencies to ``check_tol`` (relative), ``fit`` is kept;
+    otherwise (an ill-conditioned row problem, a Roger fit with many lags, where least
+    squares has many near-equal solutions) the refitted modal rows replace it, so that the
+    loads are the resultant of the same fitted nodal forces that drive the modes.
+    Returns ``(modal_fit, row_fit)``.
     """
     from dzvload.aero import rfa
 
@@ -184,11 +210,8 @@ def fit_output_rows(fit: RationalApprox, ks, q_modal, q_rows, slope_modal=None, 
                               fit.derivative_cols.copy(), fit.kind)
 
     again = weighted(q_modal, slope_modal)
-    dev = float(np.max(np.abs(again.d - fit.d)) / max(float(np.max(np.abs(fit.d))), 1e-300))
-    if dev > check_tol:
-        raise ModelError("rfa", dev, "the load rows cannot be fitted consistently with the GAF fit "
-                         "(its modal rows are not reproduced by the weighted row fit)")
-    return weighted(q_rows, slope_rows)
+    modal = fit if _value_deviation(again, fit, ks) <= check_tol else again
+    return modal, weighted(q_rows, slope_rows)
 
 
 def output_rows(row_fit: RationalApprox, fit: RationalApprox, acc_a, acc_b, q: float, speed: float,

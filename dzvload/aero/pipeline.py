@@ -151,7 +151,8 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     t3 = time.perf_counter()
     fit, load_fit = fit_gaf(ac, gaf, slopes)
     # cut-load rows weighted like the modal rows: force summation in equilibrium with the modes
-    load_fit = coupled.fit_output_rows(fit, gaf.k, gaf.q_hh, gaf.q_load, *slopes)
+    # (the modal rows refitted with them when the row problem has many near-equal solutions)
+    fit, load_fit = coupled.consistent_fit(fit, gaf.k, gaf.q_hh, gaf.q_load, *slopes)
     ferr = rfa.fit_error(fit, gaf.k, gaf.q_hh)
     lerr = rfa.fit_error(load_fit, gaf.k, gaf.q_load)
     t4 = time.perf_counter()

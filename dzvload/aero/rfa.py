@@ -68,6 +68,16 @@ class RationalApprox:
                + np.einsum("rj,kj,jc->krc", self.d, lagf, self.e))
         return out
 
+    def restrict(self, rows, cols) -> "RationalApprox":
+        """The approximation of the sub-matrix ``Q[rows][:, cols]``: the same terms, lag
+        states that no kept column drives dropped (Eq. 10 holds entry by entry)."""
+        rows, cols = np.asarray(rows, int), np.asarray(cols, int)
+        e = self.e[:, cols]
+        live = np.any(e != 0.0, axis=1)
+        return RationalApprox(self.lags[live], self.a0[np.ix_(rows, cols)], self.a1[np.ix_(rows, cols)],
+                              self.a2[np.ix_(rows, cols)], self.d[np.ix_(rows, np.flatnonzero(live))], e[live],
+                              self.derivative_cols[cols], self.kind)
+
     def evaluate_s(self, s, b_ref: float, speed: float) -> np.ndarray:
         """Approximation at Laplace values ``s`` [rad/s] (any complex), ``p = s b_ref / V``."""
         p = np.asarray(s, complex) * b_ref / speed

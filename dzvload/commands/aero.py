@@ -6,6 +6,7 @@ happen inside the command functions.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Optional
 
@@ -107,6 +108,11 @@ def build_cmd(
                                        "(FILE_mc<N>.npz for several mass cases)."),
     sas: bool = typer.Option(False, "--sas", help="Design SAS gains on each written plant "
                              "(dzvload.models.laws.design_sas_gains_full) and store them in its meta."),
+    check: bool = typer.Option(True, "--check/--no-check", help="Check each full state space against its own "
+                               "GAFs: elevator responses of the eta_z law and the wing-root loads, and flutter by "
+                               "the p-k method (dzvload.aero.verify); a misfit is a warning."),
+    strict: bool = typer.Option(False, "--strict", help="Refuse (exit 2, nothing written) a state space that "
+                                "fails the check."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Build full (and reduced) coupled aeroelastic plants from an FE/aero description (section 3).
@@ -115,12 +121,35 @@ def build_cmd(
     (the balanced reduction's small Hankel singular values depend on rounding).
     """
     from dzvload.blas import single_thread
+    from dzvload.errors import InputError
 
+    if strict and not check:
+        raise InputError("--strict", True, "the check (--strict refuses what it finds; drop --no-check)")
     with single_thread():
-        _build(config, mass_case, reduce, method, out, sas, json_out)
+        _build(config, mass_case, reduce, method, out, sas, json_out, check, strict)
 
 
-def _build(config, mass_case, reduce, method, out, sas, json_out) -> None:
+def build_check(ac, m) -> dict:
+    """The full state space of a built mass case against its GAFs (:mod:`dzvload.aero.verify`)."""
+    from dzvload.aero import verify
+
+    resp = verify.response_comparison(ac, m)
+    worst = max(resp, key=resp.get)
+    fc = verify.flutter_comparison(ac, m)
+    fl = flutter_summary(fc)
+    problems = []
+    if resp[worst] > verify.RESPONSE_TOLERANCE:
+        problems.append(f"its elevator response differs from the GAFs' by {resp[worst]:.1%} of the peak ({worst}; "
+                        f"at most {verify.RESPONSE_TOLERANCE:.0%} allowed)")
+    err = fc.flutter_error
+    if err is not None and err > verify.FLUTTER_TOLERANCE:
+        what = "flutters in the range only by one method" if not math.isfinite(err) else f"flutters {err:.1%} off"
+        problems.append(f"it {what} against the p-k solution on the GAFs (at most {verify.FLUTTER_TOLERANCE:.0%})")
+    return {"response_error": {k: round(v, 6) for k, v in resp.items()}, "response_error_max": round(resp[worst], 6),
+            "response_error_worst_output": worst, "flutter": fl, "problems": problems}
+
+
+def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, strict=False) -> None:
     import json
 
     from tabulate import tabulate
@@ -138,24 +167,47 @@ def _build(config, mass_case, reduce, method, out, sas, json_out) -> None:
     paths = _out_paths(out, [c.number for c in cases]) if out is not None else []
     ac = build_aircraft(cfg)
     rows = []
-    for i, case in enumerate(cases):
+    built = []
+    for case in cases:
         m = build_case(ac, case, reduce, method)
         rows.append(case_report(ac, m))
+        if check:
+            rows[-1]["check"] = build_check(ac, m)
+        built.append(m)
+    misfits = [f"mass case {r['mass_case']}: the state space fails its check: " + "; ".join(r["check"]["problems"])
+               for r in rows if check and r["check"]["problems"]]
+    if strict and misfits:
+        from dzvload.errors import ModelError
+
+        raise ModelError("model build", None, "", message=misfits[0] + " (--strict: nothing written)")
+    for i, m in enumerate(built):
         if paths:
             from dzvload.models.io import write_npz
 
             plant = _plant(ac, m, reduce is not None, sas)
             if sas:
-                rows[-1]["sas_gains"] = {k: round(v, 6) for k, v in plant.meta["sas_gains"].items()}
+                rows[i]["sas_gains"] = {k: round(v, 6) for k, v in plant.meta["sas_gains"].items()}
             write_npz(plant, paths[i])
+    for line in misfits:
+        typer.echo(f"warning: {line}", err=True)
     if json_out:
         typer.echo(json.dumps({"aircraft": cfg.name, "cases": rows, "files": [str(p) for p in paths]}, indent=2))
         return
-    head = ["case", "fuel", "states", "ROM", "eta_z peaks [rad/s]", "RFA err", "ROM err max", "ROM err eta_z", "time [s]"]
+    head = ["case", "fuel", "states", "ROM", "eta_z peaks [rad/s]", "RFA err", "ROM err max", "ROM err eta_z",
+            "vs GAFs: resp err", "flutter diff", "time [s]"]
+
+    def flutter_text(r):
+        d = r["check"]["flutter"]["flutter_speed_difference"]
+        if r["check"]["flutter"]["flutter_only_in_one"]:
+            return "one only"
+        return "none in range" if r["check"]["flutter"]["pk_flutter"] is None and d == 0 else f"{d:.2%}"
+
     table = [[r["mass_case"], r["fuel_fraction"], r["states_full"], r["states_reduced"] or "-",
               ", ".join(f"{w:.3f}" for w in r["eta_z_peaks_rad_s"]), f"{r['rfa_error_total']:.2%}",
               f"{r['rom_error_max']:.2%}" if "rom_error_max" in r else "-",
-              f"{r['rom_error_eta_z']:.2%}" if "rom_error_eta_z" in r else "-", r["build_time_s"]] for r in rows]
+              f"{r['rom_error_eta_z']:.2%}" if "rom_error_eta_z" in r else "-",
+              f"{r['check']['response_error_max']:.1%} ({r['check']['response_error_worst_output']})" if check else "-",
+              flutter_text(r) if check else "-", r["build_time_s"]] for r in rows]
     typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, q {ac.flight.dynamic_pressure:.0f} Pa, V {ac.flight.speed:.2f} m/s")
     typer.echo(tabulate(table, headers=head))
     for r in rows:
@@ -254,3 +306,163 @@ def trim_cmd(
                           *[r["loads"][k] for k in LOAD_NAMES]] for r in rows],
                         headers=["case", "alpha [deg]", "elev [deg]", "CL", "tip dz [m]", "Fx [N]", "Fy [N]",
                                  "Fz [N]", "Mx [N m]", "My [N m]", "Mz [N m]"]))
+
+
+def flutter_summary(fc) -> dict:
+    """JSON-friendly summary of one mass case's flutter comparison (SI units, None when not in range)."""
+
+    def onset(c):
+        if c is None:
+            return None
+        return {"speed_m_s": round(c.speed, 3), "omega_rad_s": round(c.omega, 4), "mode": c.branch,
+                "below_range": c.from_start}
+
+    err = fc.flutter_error
+    at = fc.at_flight_speed()
+    return {
+        "mass_case": fc.mass_case,
+        "speeds_m_s": [round(float(fc.speeds[0]), 3), round(float(fc.speeds[-1]), 3), len(fc.speeds)],
+        "pk_flutter": onset(fc.first("pk")),
+        "state_space_flutter": onset(fc.first("state_space")),
+        "k_method_flutter": None if fc.k_method is None else
+        {"speed_m_s": round(fc.k_method.speed, 3), "omega_rad_s": round(fc.k_method.omega, 4)},
+        "pk_divergence": onset(fc.first("pk", "divergence")),
+        "state_space_divergence": onset(fc.first("state_space", "divergence")),
+        "flutter_speed_difference": None if err is None or not math.isfinite(err) else round(err, 6),
+        "flutter_only_in_one": err is not None and not math.isfinite(err),
+        "at_flight_speed": {"modes": at["n_modes"], "frequency_difference": round(at["frequency"], 6),
+                            "damping_ratio_difference": round(at["damping_ratio"], 6)},
+        "ignored_modes": list(fc.ignored),
+        "unstable_roots_1_s": [[round(float(z.real), 5), round(float(z.imag), 5)] for z in fc.unstable_roots],
+        "k_max": fc.k_max,
+    }
+
+
+def _speed_text(o) -> str:
+    if o is None:
+        return "-"
+    return ("<= " if o["below_range"] else "") + f"{o['speed_m_s']:.1f} ({o['omega_rad_s']:.2f}, {o['mode']})"
+
+
+def _flutter_files(tmp: Path, results: list, summaries: list[dict], plots: bool) -> None:
+    import json
+
+    import numpy as np
+    import pandas as pd
+
+    from dzvload.digests import sha256_file
+
+    rows = []
+    for fc in results:
+        for method, loci in (("pk", fc.pk), ("state_space", fc.state_space)):
+            for j, label in enumerate(loci.labels):
+                r = loci.roots[:, j]
+                for i, v in enumerate(fc.speeds):
+                    if not np.isfinite(r[i]):
+                        continue
+                    rows.append({"mass_case": fc.mass_case, "method": method, "mode": label, "speed_m_s": float(v),
+                                 "sigma_1_s": float(r[i].real), "omega_rad_s": float(abs(r[i].imag)),
+                                 "g": float(loci.g[i, j]), "damping_ratio": float(loci.zeta[i, j])})
+    pd.DataFrame(rows).to_csv(tmp / "vg.csv", index=False, float_format="%.10g", lineterminator="\n")
+    flat = [{"mass_case": s["mass_case"],
+             **{f"{key}_{part}": (s[key] or {}).get(part) for key in ("pk_flutter", "state_space_flutter",
+                                                                        "k_method_flutter", "pk_divergence")
+                for part in ("speed_m_s", "omega_rad_s")},
+             "flutter_speed_difference": s["flutter_speed_difference"],
+             "frequency_difference_at_flight_speed": s["at_flight_speed"]["frequency_difference"],
+             "damping_ratio_difference_at_flight_speed": s["at_flight_speed"]["damping_ratio_difference"]}
+            for s in summaries]
+    pd.DataFrame(flat).to_csv(tmp / "flutter.csv", index=False, float_format="%.10g", lineterminator="\n")
+    names = ["vg.csv", "flutter.csv"]
+    if plots:
+        from dzvload.report.figures import flutter_figure, save_figure
+
+        for fc in results:
+            fig = flutter_figure(fc.speeds, fc.pk.g, fc.pk.omega, fc.state_space.g, fc.state_space.omega,
+                                 fc.pk.labels, f"mass case {fc.mass_case}", fc.flight_speed)
+            names.append(save_figure(fig, tmp / f"vg_mc{fc.mass_case}.png", "png").name)
+    manifest = {"tool": "dzvload", "kind": "flutter", "summary": summaries,
+                "files": {n: sha256_file(tmp / n) for n in names}}
+    (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+
+
+@model_app.command("flutter")
+def flutter_cmd(
+    config: Optional[Path] = _CONFIG,
+    mass_case: Optional[int] = _CASE,
+    speeds: Optional[str] = typer.Option(None, "--speeds", metavar="MIN:MAX:N", help="True airspeeds [m/s] at the "
+                                         "flight point's density and Mach (default 0.4 to 1.6 times the flight "
+                                         "speed, 61 speeds)."),
+    modes: int = typer.Option(20, "--modes", metavar="N", min=1, help="Elastic modes in the solution, besides the "
+                              "rigid ones."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR", help="Write vg.csv (every root), "
+                                       "flutter.csv (the onsets) and a V-g/V-f figure per mass case."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Draw the figures into --out."),
+    force: bool = typer.Option(False, "--force", help="Replace a --out directory that is no dzvload result."),
+    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+) -> None:
+    """Flutter and divergence by the p-k method on the GAFs, beside the built state space and the k-method.
+
+    Each mass case is built as `model build` does (no reduction); its GAFs (splines in k)
+    and its state space (the rational fit, rebuilt at each speed) are solved for the same
+    modes. Modes without aerodynamic force are left out; unstable rigid-body roots of the
+    state space at the flight speed are listed.
+    """
+    from dzvload.blas import single_thread
+
+    with single_thread():
+        _flutter(config, mass_case, speeds, modes, out, plots, force, json_out)
+
+
+def _flutter(config, mass_case, speeds, modes, out, plots, force, json_out) -> None:
+    import json
+
+    from tabulate import tabulate
+
+    from dzvload import outputs
+    from dzvload.aero.aircraft import build_aircraft
+    from dzvload.aero.pipeline import build_case, select_cases
+    from dzvload.aero.verify import flutter_comparison, speed_grid
+
+    cfg = _load(config)
+    cases = select_cases(cfg, mass_case)
+    ac = build_aircraft(cfg)
+    grid = speed_grid(ac.flight.speed, speeds)
+    if out is not None:
+        outputs.check(out, "run", force, where="--out")
+    results, summaries = [], []
+    for case in cases:
+        fc = flutter_comparison(ac, build_case(ac, case), grid, modes)
+        results.append(fc)
+        summaries.append(flutter_summary(fc))
+    if out is not None:
+        outputs.commit(out, lambda tmp: _flutter_files(tmp, results, summaries, plots), force)
+    if json_out:
+        typer.echo(json.dumps({"aircraft": cfg.name, "mach": ac.flight.mach, "density_kg_m3": ac.flight.density,
+                               "flight_speed_m_s": ac.flight.speed, "cases": summaries}, indent=2))
+        return
+    typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, rho {ac.flight.density:.4f} kg/m^3 held, flight speed "
+               f"{ac.flight.speed:.2f} m/s; speeds {grid[0]:.1f}-{grid[-1]:.1f} m/s ({len(grid)}); {modes} elastic modes")
+    head = ["case", "flutter p-k [m/s] (rad/s, mode)", "state space", "diff", "k-method", "divergence p-k",
+            "at V: freq diff", "damping diff"]
+    table = []
+    for s in summaries:
+        d = s["flutter_speed_difference"]
+        km = s["k_method_flutter"]
+        table.append([s["mass_case"], _speed_text(s["pk_flutter"]), _speed_text(s["state_space_flutter"]),
+                      "only one" if s["flutter_only_in_one"] else f"{d:.2%}",
+                      "-" if km is None else f"{km['speed_m_s']:.1f} ({km['omega_rad_s']:.2f})",
+                      _speed_text(s["pk_divergence"]), f"{s['at_flight_speed']['frequency_difference']:.2%}",
+                      f"{s['at_flight_speed']['damping_ratio_difference']:.4f}"])
+    typer.echo(tabulate(table, headers=head))
+    for s in summaries:
+        notes = []
+        if s["ignored_modes"]:
+            notes.append("no aerodynamic force (ignored): " + ", ".join(s["ignored_modes"]))
+        if s["unstable_roots_1_s"]:
+            notes.append("unstable rigid-body roots of the state space at the flight speed: "
+                         + ", ".join(f"{re:+.4f}{im:+.4f}j 1/s" for re, im in s["unstable_roots_1_s"]))
+        for n in notes:
+            typer.echo(f"mass case {s['mass_case']}: {n}")
+    if out is not None:
+        typer.echo(f"wrote {out}")

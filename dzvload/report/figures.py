@@ -641,3 +641,37 @@ def plot_reductions(table: Mapping[str, Mapping[str, Mapping[str, Sequence[float
     legend_below(fig, [handles[c] for c in order], [styles[c].label for c in order], ncol=2)
     fig.suptitle("Average reduction against the SAS-only aircraft (bar: mean over mass cases; whisker: min to max)")
     return fig
+
+
+def flutter_figure(speed, pk_g, pk_omega, ss_g, ss_omega, labels: Sequence[str], title: str,
+                   flight_speed: float | None = None):
+    """V-g and V-f diagrams: p-k branches as lines, the state space's roots as dots of the same colour.
+
+    ``*_g`` and ``*_omega`` are (n_speed, n_branch) arrays (damping ``g = 2 sigma / omega``,
+    frequency [rad/s]); NaN points are not drawn, real roots (``g`` infinite) neither.
+    """
+    from matplotlib import colormaps
+
+    fig = new_figure(7.0, 6.2)
+    ax_g, ax_f = fig.subplots(2, 1, sharex=True)
+    cmap = colormaps["tab20"]
+    handles = []
+    for j, label in enumerate(labels):
+        colour = cmap(j % 20)
+        g, w = np.where(np.isfinite(pk_g[:, j]), pk_g[:, j], np.nan), pk_omega[:, j]
+        (h,) = ax_g.plot(speed, g, color=colour, lw=1.2, label=label)
+        ax_f.plot(speed, w, color=colour, lw=1.2)
+        gs = np.where(np.isfinite(ss_g[:, j]), ss_g[:, j], np.nan)
+        ax_g.plot(speed, gs, ls="none", marker=".", ms=3.0, color=colour)
+        ax_f.plot(speed, ss_omega[:, j], ls="none", marker=".", ms=3.0, color=colour)
+        handles.append(h)
+    ax_g.axhline(0.0, color="black", lw=0.8)
+    for ax in (ax_g, ax_f):
+        if flight_speed is not None:
+            ax.axvline(flight_speed, color="0.4", lw=0.8, ls="--")
+    ax_g.set_ylabel("damping g = 2 sigma / omega [-]")
+    ax_f.set_ylabel("frequency [rad/s]")
+    ax_f.set_xlabel("true airspeed [m/s]")
+    ax_g.set_title(title + " (lines: p-k on the GAFs; dots: state space; dashed: flight speed)")
+    legend_below(fig, handles, list(labels), ncol=5)
+    return fig

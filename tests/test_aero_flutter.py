@@ -1,0 +1,240 @@
+"""Flutter by the p-k method, the k-method and the state space's roots (dzvload.aero.flutter, .verify).
+
+Independent references: the closed-form roots of a one-mode system whose aerodynamics are
+exactly linear in ``p`` (the p-k equation is then the true equation of motion), the Goland
+wing's published flutter point, and the k-method on the same GAFs (exact at zero damping).
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from goland import goland_wing
+from typer.testing import CliRunner
+
+from dzvload.aero import coupled, rfa
+from dzvload.aero.flutter import (
+    TabulatedGaf,
+    coupled_modes,
+    crossings,
+    first_crossing,
+    k_method,
+    pk_method,
+    state_space_loci,
+)
+from dzvload.aero.strip import Strips, generalized_aic, spline_rows
+from dzvload.cli import app, main
+
+RHO, B = 1.225, 0.1
+M1, C1, K1 = 2.0, 3.0, 800.0           # kg, N s/m, N/m
+Q0, Q1 = 0.8, 2.5                       # Q(p) = Q0 + Q1 p per dynamic pressure (p = s b / V)
+KS = np.r_[0.0, np.geomspace(0.01, 3.0, 30)]
+
+
+def _linear_gaf():
+    return TabulatedGaf(KS, (Q0 + 1j * KS * Q1)[:, None, None])
+
+
+def _exact_roots(v):
+    """Roots of m s^2 + (c - q b/V Q1) s + k - q Q0 = 0 (upper half plane first)."""
+    q = 0.5 * RHO * v * v
+    return np.roots([M1, C1 - q * B / v * Q1, K1 - q * Q0])
+
+
+def test_pk_roots_of_a_mode_with_aerodynamics_linear_in_p_are_the_closed_form():
+    speeds = np.linspace(2.0, 30.0, 57)
+    lo = pk_method(np.array([M1]), np.array([C1]), np.array([K1]), _linear_gaf(), speeds, RHO, B)
+    for i, v in enumerate(speeds):
+        ref = _exact_roots(v)
+        ref = ref[np.argmax(ref.imag)]
+        assert lo.roots[i, 0] == pytest.approx(ref, rel=1e-9, abs=1e-9)
+    # aerodynamic damping cancels the structural at q b Q1 / V = C1: V = 2 C1 / (rho b Q1), exactly,
+    # because the root's real part is linear in V; the frequency there is sqrt((K1 - q Q0) / M1)
+    (fl,) = [c for c in crossings(lo) if c.kind == "flutter"]
+    v_f = 2.0 * C1 / (RHO * B * Q1)
+    assert fl.speed == pytest.approx(v_f, rel=1e-10)
+    assert fl.omega == pytest.approx(math.sqrt((K1 - 0.5 * RHO * v_f**2 * Q0) / M1), rel=2e-3)  # |Im| linear between speeds
+
+
+def test_a_real_root_crossing_zero_is_divergence():
+    # no aerodynamic damping: the stiffness K1 - q Q0 vanishes at V = sqrt(2 K1 / (rho Q0))
+    gaf = TabulatedGaf(KS, np.full((len(KS), 1, 1), Q0 + 0j))
+    v_d = math.sqrt(2.0 * K1 / (RHO * Q0))
+    lo = pk_method(np.array([M1]), np.array([C1]), np.array([K1]), gaf, np.linspace(0.5, 1.5, 201) * v_d, RHO, B)
+    (dv,) = [c for c in crossings(lo) if c.kind == "divergence"]
+    assert dv.speed == pytest.approx(v_d, rel=2e-3) and dv.omega == 0.0
+
+
+def test_the_state_space_of_an_exact_rational_function_has_the_pk_roots():
+    # Q(p) = Q0 + Q1 p is its own rational approximation (no lag term): the state space's
+    # eigenvalues are the p-k roots, speed by speed
+    fit = rfa.RationalApprox(np.array([1.0]), np.array([[Q0, 0.0]]), np.array([[Q1, 0.0]]), np.zeros((1, 2)),
+                             np.zeros((1, 1)), np.zeros((1, 2)), np.array([True, False]))
+    speeds = np.linspace(2.0, 30.0, 15)
+    lo = pk_method(np.array([M1]), np.array([C1]), np.array([K1]), _linear_gaf(), speeds, RHO, B)
+
+    def a_of(v):
+        return coupled.modal_state_space(np.array([M1]), np.array([C1]), np.array([K1]), fit, 0.5 * RHO * v * v, v, B)[0]
+
+    ss = state_space_loci(a_of, speeds, lo)
+    assert np.allclose(ss.roots, lo.roots, rtol=1e-10, atol=1e-10)
+
+
+# ------------------------------------------------------------------ the Goland wing
+@pytest.fixture(scope="module")
+def goland():
+    """Mass, stiffness and strip-theory GAFs of the first four clamped modes, tabulated in k."""
+    n = 16
+    g = goland_wing(n)
+    bm, ys, phi, b = g.beam, g.ys, g.phi, g.b
+    kin = np.array([spline_rows([0, 0.5 * (ys[i] + ys[i + 1]), 0], [0, 0, 1], [0, 1, 0], bm.nodes, [i, i + 1],
+                                [0.5, 0.5], bm.n_dof) for i in range(n)])
+    st = Strips(None, None, None, np.full(n, b), np.full(n, 2 * (0.33 - 0.5)), np.diff(ys), np.ones(n),
+                np.full(n, np.nan), np.zeros(n), kin, np.zeros(n), ("w",) * n)
+    kin_m = np.einsum("nid,dm->nim", kin, phi)
+    ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
+    q = np.stack([generalized_aic(st, float(k), b, kin_in=kin_m)[0] for k in ks])
+    return phi.T @ bm.mass() @ phi, phi.T @ bm.stiffness() @ phi, ks, q, b
+
+
+def test_goland_pk_flutter_equals_the_k_method_and_the_published_point(goland):
+    """Goland 1945: 137 m/s, 70.7 rad/s at sea level (strip theory 135.6-137.2 m/s, 70.2-70.7 rad/s)."""
+    m, k, ks, q, b = goland
+    gaf = TabulatedGaf(ks, q)
+    lo = pk_method(m, np.zeros_like(m), k, gaf, np.linspace(20.0, 200.0, 91), RHO, b)
+    fl = next(c for c in crossings(lo) if c.kind == "flutter")
+    kk = np.geomspace(2.0, 0.1, 400)
+    sp, om, g = k_method(m, k, gaf, kk, RHO, b)
+    ref = first_crossing(sp, om, g, kk)
+    assert fl.speed == pytest.approx(ref.speed, rel=1e-3)    # both exact at g = 0; 1e-4 measured
+    assert fl.omega == pytest.approx(ref.omega, rel=1e-3)
+    assert fl.speed == pytest.approx(137.0, rel=0.02)
+    assert fl.omega == pytest.approx(70.5, rel=0.02)
+    assert fl.branch == "mode 2"                             # the torsion mode goes unstable
+
+
+@pytest.mark.parametrize("kind, n_lag, within", [("roger", 6, 0.02), ("minimum-state", 6, 0.02),
+                                                 ("minimum-state", 2, None)])
+def test_goland_state_space_flutter_is_as_good_as_its_fit(goland, kind, n_lag, within):
+    """Roger or minimum-state with 6 lags: the state space flutters within 2 % of the GAFs'
+    p-k solution (0.4 % and 1.0 % measured); a 2-lag minimum-state fit misses by 21 %."""
+    m, k, ks, q, b = goland
+    qc = np.concatenate([q, np.zeros((len(ks), 4, 1))], axis=2)    # Eq. 12 has a control column
+    dc = np.r_[np.ones(4, bool), False]
+    lags = rfa.default_lags(float(ks.max()), n_lag)
+    fit = (rfa.roger_fit if kind == "roger" else rfa.minimum_state_fit)(ks, qc, lags, dc)
+    speeds = np.linspace(20.0, 200.0, 91)
+    lo = pk_method(m, np.zeros_like(m), k, TabulatedGaf(ks, q), speeds, RHO, b)
+
+    def a_of(v):
+        return coupled.modal_state_space(np.diag(m), np.zeros(4), np.diag(k), fit, 0.5 * RHO * v * v, v, b)[0]
+
+    ss = state_space_loci(a_of, speeds, lo)
+    v_pk = next(c.speed for c in crossings(lo) if c.kind == "flutter")
+    v_ss = next(c.speed for c in crossings(ss) if c.kind == "flutter")
+    err = abs(v_ss - v_pk) / v_pk
+    assert err < within if within else err > 0.1
+
+
+def test_a_mode_without_aerodynamic_force_has_no_flutter_point(goland):
+    """An in-plane mode under strip theory carries no aerodynamic force: its damping is rounding
+    noise. Neither the k-method nor the p-k method may report a crossing of it."""
+    m, k, ks, q, b = goland
+    n = m.shape[0]
+    m5, k5 = np.zeros((n + 1, n + 1)), np.zeros((n + 1, n + 1))
+    m5[:n, :n], k5[:n, :n] = m, k
+    m5[n, n], k5[n, n] = 1.0, 30.0**2                 # a 30 rad/s mode, below the wing's first
+    q5 = np.zeros((len(ks), n + 1, n + 1), complex)
+    q5[:, :n, :n] = q
+    rng = np.random.default_rng(5)      # rounding-level coupling, as a GAF computation leaves it
+    noise = 1e-14 * np.max(np.abs(q)) * (rng.normal(size=(len(ks), n)) + 1j * rng.normal(size=(len(ks), n)))
+    q5[:, n, :n], q5[:, :n, n] = noise, noise
+    assert coupled_modes(q5).tolist() == [True] * n + [False]
+    kk = np.geomspace(2.0, 0.05, 300)
+    sp, om, g = k_method(m5, k5, TabulatedGaf(ks, q5), kk, RHO, b)
+    assert first_crossing(sp, om, g, kk).speed == pytest.approx(137.0, rel=0.02)
+    lo = pk_method(m5, np.zeros_like(m5), k5, TabulatedGaf(ks, q5), np.linspace(5.0, 200.0, 79), RHO, b)
+    assert "mode 5" not in lo.labels and crossings(lo)[0].speed == pytest.approx(137.0, rel=0.02)
+
+
+def test_restricting_a_fit_keeps_its_values():
+    rng = np.random.default_rng(3)
+    ks = np.linspace(0.0, 2.0, 12)
+    q = rng.normal(size=(12, 4, 5)) + 1j * rng.normal(size=(12, 4, 5))
+    fit = rfa.minimum_state_fit(ks, q, rfa.default_lags(2.0, 3))
+    sub = fit.restrict([0, 2], [0, 2, 4])
+    assert np.allclose(sub.evaluate(ks), fit.evaluate(ks)[:, [0, 2]][:, :, [0, 2, 4]], rtol=1e-13, atol=1e-13)
+
+
+# ------------------------------------------------------------------ the command, on the packaged BWB
+def test_model_flutter_command_on_the_packaged_bwb(tmp_path):
+    """Mass case 4: p-k flutter of the first wing mode near 490 m/s (beyond the flight envelope;
+    a check of the fit), the k-method within 2 % of it (no structural damping there), the state
+    space's flutter and the pitch divergence of the rigid aircraft reported."""
+    r = CliRunner().invoke(app, ["model", "flutter", "--mass-case", "4", "--speeds", "100:700:31", "--modes", "8",
+                                 "--json", "--out", str(tmp_path / "fl")])
+    assert r.exit_code == 0, r.output
+    (s,) = json.loads(r.output)["cases"]
+    pk, ss, km = s["pk_flutter"], s["state_space_flutter"], s["k_method_flutter"]
+    assert 400.0 < pk["speed_m_s"] < 600.0 and pk["mode"] == "elastic 1"
+    assert km["speed_m_s"] == pytest.approx(pk["speed_m_s"], rel=0.02)
+    assert s["flutter_speed_difference"] == pytest.approx(abs(ss["speed_m_s"] - pk["speed_m_s"]) / pk["speed_m_s"], rel=1e-3)
+    assert any(re > 0.5 and im == 0.0 for re, im in s["unstable_roots_1_s"])
+    files = json.loads((tmp_path / "fl" / "manifest.json").read_text())["files"]
+    assert set(files) == {"vg.csv", "flutter.csv", "vg_mc4.png"}
+    head = (tmp_path / "fl" / "vg.csv").read_text().splitlines()[0]
+    assert head == "mass_case,method,mode,speed_m_s,sigma_1_s,omega_rad_s,g,damping_ratio"
+
+
+@pytest.mark.parametrize("speeds", ["100:50:10", "a:b:c", "100:200"])
+def test_model_flutter_rejects_a_bad_speed_range(capsys, speeds):
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "flutter", "--speeds", speeds])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2
+    assert err.startswith(f"error: --speeds = {speeds!r}: ") and len(err.splitlines()) == 1
+
+
+# ------------------------------------------------------------------ the build's check against its own GAFs
+def test_exact_response_is_the_state_space_when_given_the_fit_as_gafs(bwb_chain, bwb_build, monkeypatch):
+    """The harmonic solution of verify.exact_response, fed the rational fit in place of the GAFs,
+    is the state space's frequency response (to 1e-9 of each output's peak): the comparison
+    measures the fit and nothing else."""
+    from dzvload.aero import pipeline, verify
+
+    ac, m = bwb_chain[1], bwb_build(4)
+    w = np.geomspace(0.2, 30.0, 25)
+
+    def fitted(_ac, _modal, _trim):
+        ks = np.asarray(_ac.config.aero.k, float)
+        return pipeline.Gaf(ks, m.fit.evaluate(ks), m.load_fit.evaluate(ks))
+
+    monkeypatch.setattr(pipeline, "compute_gaf", fitted)
+    ex = verify.exact_response(ac, m, w)
+    ss = coupled.freqresp(m.full.A, m.full.B, m.full.C, m.full.D, w)[:, :, 0]
+    for j, name in enumerate(coupled.OUTPUT_NAMES):
+        k = m.full.outputs.index(name)
+        assert np.max(np.abs(ss[:, k] - ex[:, j])) < 1e-9 * np.max(np.abs(ss[:, k])), name
+
+
+def test_model_build_checks_its_plant_and_strict_refuses_a_misfit(tmp_path, capsys):
+    """The packaged BWB's mass case 4: its elevator responses differ from the GAFs' by more than
+    the 5 % allowed (Fz 83 % of the peak measured); the build says so and writes the plant,
+    --strict refuses it with one line and writes nothing."""
+    out = tmp_path / "mc4.npz"
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "build", "--mass-case", "4", "--json", "--out", str(out)])
+    cap = capsys.readouterr()
+    assert exc.value.code == 0 and out.exists()
+    check = json.loads(cap.out)["cases"][0]["check"]
+    assert check["response_error_max"] > 0.05 and check["problems"]
+    assert set(check["response_error"]) == {"eta_z_law", "Fx", "Fy", "Fz", "Mx", "My", "Mz"}
+    assert check["flutter"]["pk_flutter"] is None and check["flutter"]["flutter_speed_difference"] == 0.0
+    assert cap.err.startswith("warning: mass case 4: the state space fails its check: its elevator response")
+    strict = tmp_path / "strict.npz"
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "build", "--mass-case", "4", "--strict", "--out", str(strict)])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and len(err.splitlines()) == 1 and "--strict: nothing written" in err
+    assert not strict.exists()
