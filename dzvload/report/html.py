@@ -23,6 +23,8 @@ _LOAD_HTML = {"Fx": "F<sub>x</sub>", "Fy": "F<sub>y</sub>", "Fz": "F<sub>z</sub>
 _LOAD_MEANING = {"Fx": "shear force along x", "Fy": "shear force along y", "Fz": "shear force along z",
                  "Mx": "bending moment", "My": "torsional moment", "Mz": "moment about z"}
 _AVERAGE = "average"
+#: Sections of report.md shown in full after the claims (heading -> anchor).
+_SHOWN = {"Beside the paper": "paper", "Aircraft": "aircraft"}
 
 _CSS = """
 body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:1.5em auto;padding:0 1em;
@@ -464,8 +466,10 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
                "moments M<sub>x</sub> (bending), M<sub>y</sub> (torsion), M<sub>z</sub> after a pilot manoeuvre, with a "
                f"rate- and position-limited elevator. Reductions are in per cent against the reference "
                f"<b>{_e(reference)}</b> (SAS only, no feed-forward): positive = the element lowers the load.</p>")
+    present = {h for h, _ in markdown_sections(report_md)}
+    extra = "".join(f'<a href="#{a}">{h.split()[-1].capitalize()}</a>' for h, a in _SHOWN.items() if h in present)
     out.append('<nav><a href="#verdict">Verdict</a><a href="#tables">Tables</a><a href="#figures">Figures</a>'
-               '<a href="#claims">Claims</a><a href="#inputs">Inputs</a><a href="#manifest">Manifest</a></nav>')
+               f'<a href="#claims">Claims</a>{extra}<a href="#inputs">Inputs</a><a href="#manifest">Manifest</a></nav>')
 
     # verdict
     out.append('<h2 id="verdict">Verdict</h2>')
@@ -511,7 +515,10 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
             out.append(f"<h3>{_e(h)}</h3>" + markdown_to_html(b))
     else:
         out.append('<p class="note">report.md has no claims section (claims check off, or report.md missing).</p>')
-    rest = [(h, b) for h, b in sections if h and "claim" not in h.lower()]
+    for h, b in sections:
+        if h in _SHOWN:
+            out.append(f'<h2 id="{_SHOWN[h]}">{_e(h)}</h2>' + markdown_to_html(b))
+    rest = [(h, b) for h, b in sections if h and "claim" not in h.lower() and h not in _SHOWN]
     if rest:
         out.append("<details><summary>The rest of report.md</summary>")
         for h, b in rest:

@@ -48,6 +48,42 @@ def _summary(res, study_name: str) -> list[str]:
     ]
 
 
+def _aircraft_words(res) -> str:
+    """The study's aircraft in words: the built-in model's name, or the model files."""
+    ac = res.study.aircraft
+    if hasattr(ac, "builtin"):
+        what = {"bwb_fem": "the project's aeroelastic-chain BWB (configs/aircraft/bwb_fem.yaml, strip theory)",
+                "nacre_bwb_surrogate": "the project's documented surrogate BWB (configs/aircraft/nacre_bwb_surrogate.yaml)"}
+        return f"built-in `{ac.builtin}`, " + what.get(ac.builtin, "a built-in model")
+    files = sorted({(Path(i["path"]).name, i["sha256"][:12]) for i in res.inputs
+                    if i["role"].startswith(("aircraft", "mass_cases"))})
+    if not files:
+        return "the study's model files"
+    return "the model files " + ", ".join(f"`{n}` (SHA-256 {h}...)" for n, h in files)
+
+
+def _aircraft_table(res) -> str:
+    """One Markdown row per mass case: fuel, loop gains, its lightly damped modes, its 1 g loads."""
+    from tabulate import tabulate
+
+    def loads_text(mc):
+        if not mc.static_loads:
+            return "none given"
+        return ", ".join(f"{k} {v / 1e3:.4g} {'kN' if k.startswith('F') else 'kN m'}" for k, v in mc.static_loads.items())
+
+    def modes_text(mc):
+        light = [(w, z) for w, z in mc.modes if z < 0.3][:3]
+        return ", ".join(f"{w:.3g} ({z:.3f})" for w, z in light) or "-"
+
+    rows = [[mc.id, mc.name, "-" if mc.fuel_fraction is None else f"{mc.fuel_fraction:g}",
+             ", ".join(f"{k} {v:.4g}" for k, v in mc.gains.items()), modes_text(mc), loads_text(mc)]
+            for mc in res.mass_cases]
+    gains = "k_alpha [rad/rad], k_q [s]" if res.study.loop.type == "sas" else "kp, ki, k_alpha"
+    return tabulate(rows, headers=["mass case", "name", "fuel fraction", f"gains ({gains})",
+                                   "closed-loop modes, zeta < 0.3: omega [rad/s] (zeta)", "1 g wing-root loads"],
+                    tablefmt="github", disable_numparse=True)
+
+
 def _element_line(c) -> str:
     """One line describing a controller's element: transfer function, cancelled modes, DC gain."""
     el = c.element
@@ -169,8 +205,15 @@ def write_results(
         claims=st.report.claims,
         elements=[_element_line(c) for c in res.controllers],
         warnings=list(res.warnings),
+        aircraft=_aircraft_words(res),
+        aircraft_table=_aircraft_table(res),
     )
-    report_md = build_report(df, ctx, tables.markdown_table(peak_tab), tables.markdown_table(abs_tab))
+    from dzvload.report import paper
+
+    comparison = paper.comparison_frame({"A.2": peak_tab, "A.3": abs_tab}, st.metrics.loads, mc_ids, ffs)
+    paper_df = paper.paper_metrics(st.metrics.loads, ffs, peak_metric) if len(comparison) else None
+    report_md = build_report(df, ctx, tables.markdown_table(peak_tab), tables.markdown_table(abs_tab),
+                             comparison, paper_df)
     resolved_json = with_resolved_paths(st, res.base_dir).model_dump(mode="json")
     study_bytes = Path(study_path).read_bytes()
 
@@ -196,7 +239,12 @@ def write_results(
         (tmp / "study.yaml").write_bytes(study_bytes)
         dump_json(tmp / "study_resolved.json", resolved_json)
         (tmp / "report.md").write_text(report_md, encoding="utf-8")
-        files = {f: sha256_file(tmp / f) for f in DATA_FILES}
+        names = list(DATA_FILES)
+        if len(comparison):
+            comparison.to_csv(tmp / "paper_comparison.csv", index=False, float_format=tables.FLOAT_FORMAT,
+                              na_rep="nan", lineterminator="\n")
+            names.append("paper_comparison.csv")
+        files = {f: sha256_file(tmp / f) for f in names}
         manifest = man.build_manifest(
             study_name=name,
             study_file=Path(study_path).name,

@@ -31,7 +31,8 @@ tuned towards the paper. Verdicts use fixed rules, stated in the report itself:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence
 
 import numpy as np
@@ -82,6 +83,10 @@ class ReportContext:
         One line per feed-forward element (transfer function, cancelled modes, DC gain).
     warnings : list of str
         Warnings of the resolution (e.g. DC gains other than 1).
+    aircraft : str
+        The aircraft in words (for the comparison with the paper's).
+    aircraft_table : str
+        Markdown table of the mass cases (fuel, loop gains, modes, 1 g loads).
     """
 
     title: str
@@ -99,6 +104,8 @@ class ReportContext:
     claims: bool = True
     elements: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    aircraft: str = ""
+    aircraft_table: str = ""
 
 
 class _Lookup:
@@ -374,7 +381,72 @@ def _claim_c6(lk: _Lookup, ctx: ReportContext, shapers: list[str], lowpass: list
     return lines
 
 
-def build_report(df, ctx: ReportContext, peak_table_md: str, absorbed_table_md: str) -> str:
+_VERDICT = re.compile(r"^- \*\*(C\d)\*\*.*?(?:\*\*(holds|partly holds|does not hold)\*\*|: (not evaluated))")
+
+
+def claim_verdicts(lines: Sequence[str]) -> dict[str, str]:
+    """``{"C1": "holds", ...}`` from the lines of :func:`claims_section` (the first line of each claim)."""
+    out: dict[str, str] = {}
+    for line in lines:
+        m = _VERDICT.match(line)
+        if m and m.group(1) not in out:
+            out[m.group(1)] = m.group(2) or m.group(3)
+    return out
+
+
+def paper_section(df, ctx: ReportContext, comparison, paper_df) -> list[str]:
+    """The paper's Tables A.2/A.3 beside this study's, and the claims on both sets of numbers.
+
+    ``comparison``: :func:`dzvload.report.paper.comparison_frame`; ``paper_df``: the paper's
+    tables as tidy metrics (:func:`dzvload.report.paper.paper_metrics`).
+    """
+    from tabulate import tabulate
+
+    from dzvload.report.paper import PAPER_AIRCRAFT, PAPER_MASS_CASES
+
+    avg = comparison[comparison["mass_case"] == AVERAGE]
+    matched = list(dict.fromkeys(avg["controller"]))
+    out = ["## Beside the paper", ""]
+    out.append(
+        f"The paper's Tables A.2 and A.3 come from {PAPER_AIRCRAFT}; this report's from {ctx.aircraft or 'the study aircraft'}. "
+        "The controllers, manoeuvre and loop are the paper's, the airframe is not, so the values differ: "
+        "compare the rankings and the claims, not the digits. Every value beside the paper's, per mass case, is in "
+        "`paper_comparison.csv`."
+    )
+    out.append("")
+    rows = []
+    for (load, ctrl), part in avg.groupby(["load", "controller"], sort=False):
+        vals = {r.table: r for r in part.itertuples(index=False)}
+        row = [f"{load} - {ctrl}"]
+        for table in ("A.2", "A.3"):
+            r = vals.get(table)
+            row += [r.paper, r.model, r.difference] if r is not None else [float("nan")] * 3
+        rows.append(row)
+    heads = ["Load - controller", "A.2 paper", "A.2 here", "difference", "A.3 paper", "A.3 here", "difference"]
+    out.append("Averages over the mass cases [%] (peak reduction, Table A.2; total absorbed reduction, Table A.3):")
+    out.append("")
+    out.append(tabulate(rows, headers=heads, tablefmt="github", floatfmt=".2f", numalign="right"))
+    out.append("")
+    keep = [c for c in ctx.controllers if c == ctx.reference or c in matched]
+    roles = {r: [c for c in labels if c in matched] for r, labels in ctx.roles.items()}
+    mine = replace(ctx, controllers=keep, roles=roles, mass_cases=[m for m in ctx.mass_cases if m in PAPER_MASS_CASES])
+    driven, _ = mode_driven_loads(_Lookup(df), mine)
+    theirs = replace(mine, modes={}, delay_signals=[], mode_driven=driven, notch_omega={})
+    v_here = claim_verdicts(claims_section(_Lookup(df), mine))
+    v_paper = claim_verdicts(claims_section(_Lookup(paper_df), theirs))
+    out.append(f"The claims for {', '.join(f'`{c}`' for c in matched)} alone, on the paper's numbers and on this aircraft's "
+               f"(mode-driven loads as found here: {', '.join(driven)}):")
+    out.append("")
+    out.append(tabulate([[c, v_paper.get(c, "not evaluated"), v_here.get(c, "not evaluated")] for c in sorted(v_here)],
+                        headers=["claim", "paper's tables", "this aircraft"], tablefmt="github"))
+    out.append("")
+    out.append("C4 and C6 rest on the closed loop's modes and the response delays, which the paper's tables do not hold.")
+    out.append("")
+    return out
+
+
+def build_report(df, ctx: ReportContext, peak_table_md: str, absorbed_table_md: str, comparison=None,
+                 paper_df=None) -> str:
     """The text of ``report.md``.
 
     Parameters
@@ -385,12 +457,18 @@ def build_report(df, ctx: ReportContext, peak_table_md: str, absorbed_table_md: 
         Study context.
     peak_table_md, absorbed_table_md : str
         Markdown bodies of the two reduction tables.
+    comparison, paper_df : pandas.DataFrame, optional
+        The study's tables beside the paper's and the paper's as tidy metrics
+        (:mod:`dzvload.report.paper`); a "Beside the paper" section when given and not empty.
     """
     lk = _Lookup(df)
     basis = "total load (static 1 g load added)" if ctx.peak_metric == "peak_total_reduction" else "incremental load"
     lines = [f"# {ctx.title}", ""]
     lines.extend(f"- {s}" for s in ctx.summary)
     lines.append("")
+    if ctx.aircraft_table:
+        lines += ["## Aircraft", "", f"{ctx.aircraft[:1].upper() + ctx.aircraft[1:]}." if ctx.aircraft else "", "",
+                  ctx.aircraft_table, ""]
     lines.append(
         "Reductions are Eq. 26 against the reference "
         f"`{ctx.reference}` (positive: lower than without feed-forward); peaks are taken on the {basis}; "
@@ -417,6 +495,8 @@ def build_report(df, ctx: ReportContext, peak_table_md: str, absorbed_table_md: 
             "normalised cross-correlation with the reference response (dzvload.metrics.response_delay)."
         )
         lines.append("")
+    if comparison is not None and len(comparison):
+        lines.extend(paper_section(df, ctx, comparison, paper_df))
     lines.append("## Peak reduction [%] (Table A.2 layout)")
     lines.append("")
     lines.append(peak_table_md)

@@ -36,11 +36,15 @@ class MassCase:
     plant : object
         The plant (A, B, C, D, inputs, outputs); outputs include eta_z_law.
     static_loads : dict
-        Static 1 g wing-root loads [N, N m] (0 when unknown).
+        Static 1 g wing-root loads [N, N m] the model or the study gives (a load neither
+        gives is absent).
     loop : dzvload.sim.ClosedLoop
         Plant + SAS/CAS + actuator.
     modes : list of (omega, zeta)
         Oscillatory closed-loop modes (actuator unlimited), omega [rad/s].
+    gains : dict
+        The SAS gains ``k_alpha`` [rad/rad], ``k_q`` [s] or the CAS gains ``kp``, ``ki``,
+        ``k_alpha`` in the loop.
     """
 
     id: str
@@ -51,6 +55,7 @@ class MassCase:
     static_loads: dict[str, float]
     loop: Any
     modes: list[tuple[float, float]] = field(default_factory=list)
+    gains: dict[str, float] = field(default_factory=dict)
 
 
 def input_record(role: str, path: Path, shown: str) -> dict[str, str]:
@@ -299,20 +304,23 @@ def _file_cases(study, base_dir: Path, inputs: list) -> list[tuple]:
 
 
 def _controller(study, spec: Optional[S.MassCaseSpec], default, i_where: str):
+    """The SAS/CAS of a mass case and its gains (``{"k_alpha", "k_q"}`` or ``{"kp", "ki", "k_alpha"}``)."""
     from dzvload.sim import cas, sas
 
     if study.loop.type == "sas":
         g = spec.sas.model_dump() if spec is not None and spec.sas is not None else _gains(_attr(default, "sas_gains", "sas"), ("k_alpha", "k_q"))
         if not g or "k_alpha" not in g:
             raise located(InputError, f"{i_where}.sas", "missing", "SAS gains {k_alpha, k_q} (the model gives none)")
-        return sas(g["k_alpha"], g.get("k_q", 0.0))
+        gains = {"k_alpha": float(g["k_alpha"]), "k_q": float(g.get("k_q", 0.0))}
+        return sas(gains["k_alpha"], gains["k_q"]), gains
     if spec is not None and spec.cas is not None:
         g = spec.cas.model_dump()
     else:
         g = _gains(_attr(default, "cas_gains", "cas"), ("kp", "ki", "k_alpha"))
     if not g or "kp" not in g or "ki" not in g:
         raise located(InputError, f"{i_where}.cas", "missing", "CAS gains {kp, ki, k_alpha} (the model gives none)")
-    return cas(g["kp"], g["ki"], g.get("k_alpha", 0.0))
+    gains = {"kp": float(g["kp"]), "ki": float(g["ki"]), "k_alpha": float(g.get("k_alpha", 0.0))}
+    return cas(gains["kp"], gains["ki"], gains["k_alpha"]), gains
 
 
 def build_actuator(study):
@@ -373,7 +381,7 @@ def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] =
                 raise relocated(exc, where) from None
             no_law.append(str(exc.value))
         try:
-            ctrl = _controller(study, m, default, where)
+            ctrl, gains = _controller(study, m, default, where)
         except InputError:
             if m is not None or not files:
                 raise
@@ -385,7 +393,7 @@ def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] =
             raise relocated(exc, "aircraft.signals" if files else where) from None
         out.append(MassCase(
             id=mc_id, name=name, where=where, fuel_fraction=None if fuel is None else float(fuel),
-            plant=plant, static_loads=_static_loads(m, default), loop=loop,
+            plant=plant, static_loads=_static_loads(m, default), loop=loop, gains=gains,
         ))
     if no_law and warns is not None:
         warns.append(f"aircraft: no eta_z_law output and no {no_law[0]} to form it (Eq. 17): "
