@@ -74,6 +74,21 @@ def test_run_and_baseline_and_compare(study, tmp_path, capsys):
     # loose tolerance: agrees
     code, _, _ = _cli(["compare", str(old), str(out), "--rtol", "0.02"], capsys)
     assert code == 0
+    assert "N*m" in next(ln for ln in stdout.splitlines() if " DZV " in ln and " Mx " in ln)   # the unit column
+    assert "different aircraft" not in stdout
+
+
+def test_compare_says_when_the_aircraft_differ(study, tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert _cli(["run", str(study), "-o", str(a), "--quiet", "--no-plots"], capsys)[0] == 0
+    other = dict(STUDY, aircraft={"builtin": "bwb_fem"}, simulation=dict(STUDY["simulation"], dt_s=0.002))
+    p = tmp_path / "other.yaml"
+    p.write_text(yaml.safe_dump(other, sort_keys=False))
+    assert _cli(["run", str(p), "-o", str(b), "--quiet", "--no-plots"], capsys)[0] == 0
+    code, stdout, _ = _cli(["compare", str(a), str(b)], capsys)
+    assert code == 1
+    assert stdout.startswith("note: the two results come from different aircraft (built-in nacre_bwb_surrogate and "
+                             "built-in bwb_fem)")
 
 
 def test_default_output_dir(study, tmp_path, capsys, monkeypatch):

@@ -40,3 +40,82 @@ def test_own_aircraft_example_runs_verbatim(tmp_path, monkeypatch, capsys):
     assert "Mx - DZV" in peak and "Fz - Butterworth" in peak
     ts = np.load(out / "timeseries.npz")
     assert {"1/DZV/Mx", "1/SAS only/q"} <= set(ts.files)
+
+
+# ------------------------------------------------------------------ every command line of the README
+ROOT = README.parent
+
+#: README commands that take long (prefix -> why); each runs in a slow test of its own group.
+SLOW = {
+    "dzvload sweep": "three sweeps of 3136 cases as the README writes them (80 s, the surrogate's and a Dask resume)",
+    "dzvload tune": "differential evolution over 56 cases per candidate (about 20 s)",
+    "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 1 min)",
+    "dzvload model flutter": "p-k flutter of all seven mass cases over 61 speeds (about 30 s)",
+}
+#: Commands another test runs (they need files an earlier README block writes).
+ELSEWHERE = {"dzvload run my_study.yaml -o results/mine": "test_own_aircraft_example_runs_verbatim"}
+
+
+def readme_commands() -> list[str]:
+    """The README's indented ``dzvload`` command lines, comments stripped, in order."""
+    out = []
+    for line in README.read_text(encoding="utf-8").splitlines():
+        if line.startswith("    dzvload "):
+            out.append(line.split("  #")[0].strip())
+    return out
+
+
+def _run_line(line: str, capsys) -> int:
+    """Run one README line in the current directory through the CLI (``> FILE`` redirects stdout)."""
+    import shlex
+
+    words = shlex.split(line)
+    target = None
+    if ">" in words:
+        i = words.index(">")
+        words, target = words[:i], words[i + 1]
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as info:
+        main(words[1:])
+    out, err = capsys.readouterr()
+    if target is not None:
+        Path(target).write_text(out, encoding="utf-8")
+    assert info.value.code == 0, f"{line}: exit {info.value.code}: {err.strip()[-400:]}"
+    return info.value.code
+
+
+def _checkout(tmp_path, monkeypatch) -> Path:
+    """A working directory that looks like the repository's top level to a README command."""
+    for name in ("studies", "configs"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_readme_commands_are_all_covered():
+    cmds = readme_commands()
+    assert len(cmds) >= 20
+    for c in cmds:
+        assert c in ELSEWHERE or any(c.startswith(p) for p in SLOW) or c.startswith("dzvload "), c
+
+
+def test_quick_readme_commands_run_verbatim(tmp_path, monkeypatch, capsys):
+    """Every README command not marked slow, in README order (a run, then its --baseline check,
+    compare and plot of the same results), in a copy of the repository's top level."""
+    root = _checkout(tmp_path, monkeypatch)
+    quick = [c for c in readme_commands() if c not in ELSEWHERE and not any(c.startswith(p) for p in SLOW)]
+    for line in quick:
+        _run_line(line, capsys)
+    assert (root / "results" / "nacre" / "manifest.json").exists()
+    assert (root / "study.schema.json").read_text().lstrip().startswith("{")
+    assert any((root / "graph").iterdir())
+
+
+@pytest.mark.slow(reason="the README's long commands (sweeps, tuning, model build and flutter) verbatim")
+@pytest.mark.parametrize("prefix", sorted(SLOW))
+def test_slow_readme_commands_run_verbatim(prefix, tmp_path, monkeypatch, capsys):
+    _checkout(tmp_path, monkeypatch)
+    lines = [c for c in readme_commands() if c.startswith(prefix)]
+    assert lines
+    for line in lines:
+        _run_line(line, capsys)

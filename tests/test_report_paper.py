@@ -50,8 +50,17 @@ def test_report_sets_the_paper_beside_the_surrogate(tmp_path, capsys):
     loads; C5: DZV's absorbed reduction is the largest on 4 of 6 loads, not Fy and Mz)."""
     out = tmp_path / "r"
     with pytest.raises(SystemExit) as exc:
-        main(["run", "studies/nacre_bwb_pushpull.yaml", "-o", str(out), "--quiet", "--no-plots"])
-    assert exc.value.code == 0, capsys.readouterr().err
+        main(["run", "studies/nacre_bwb_pushpull.yaml", "-o", str(out), "--no-plots"])
+    printed = capsys.readouterr()
+    assert exc.value.code == 0, printed.err
+    with pytest.raises(SystemExit) as exc:
+        main(["show", str(out)])
+    shown = capsys.readouterr().out
+    assert exc.value.code == 0 and shown == printed.out      # run ends with what show prints
+    peak_avg = pd.read_csv(out / "peak_reduction.csv", index_col=0)["Average"]
+    row = next(ln for ln in shown.splitlines() if ln.startswith("Mz "))   # first table: Table A.2
+    assert float(row.split()[5]) == pytest.approx(peak_avg["Mz - DZV"], abs=0.005)
+    assert "  C2 (DZV): " in shown and "  C2 (DZV 2 modes): " in shown
     cmp = pd.read_csv(out / "paper_comparison.csv", dtype={"mass_case": str})
     assert len(cmp) == 2 * 6 * 4 * 8
     assert set(cmp["controller"]) == {"Butterworth", "Bessel", "Notch", "DZV"}

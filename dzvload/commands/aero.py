@@ -7,6 +7,8 @@ happen inside the command functions.
 from __future__ import annotations
 
 import math
+import sys
+import time
 from pathlib import Path
 from typing import Optional
 
@@ -168,12 +170,18 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
     ac = build_aircraft(cfg)
     rows = []
     built = []
-    for case in cases:
+    tty = sys.stderr.isatty()
+    for k, case in enumerate(cases, 1):
+        t0 = time.perf_counter()
         m = build_case(ac, case, reduce, method)
         rows.append(case_report(ac, m))
+        t1 = time.perf_counter()
         if check:
             rows[-1]["check"] = build_check(ac, m)
         built.append(m)
+        if tty:   # progress on a terminal only; the summary follows on stdout
+            typer.echo(f"mass case {case.number} ({k}/{len(cases)}): built in {t1 - t0:.1f} s"
+                       + (f", checked in {time.perf_counter() - t1:.1f} s" if check else ""), err=True)
     misfits = [f"mass case {r['mass_case']}: the state space fails its check: " + "; ".join(r["check"]["problems"])
                for r in rows if check and r["check"]["problems"]]
     if strict and misfits:

@@ -1,4 +1,4 @@
-"""`dzvload` commands: run, validate, schema, compare (registered by :func:`register`).
+"""`dzvload` commands: run, show, validate, schema, compare (registered by :func:`register`).
 
 Exit codes: 0 ok, 1 a regression diff (``run --baseline``, ``compare``), 2 bad input.
 Heavy imports (numpy, scipy, pandas, the run stages) happen inside the command functions.
@@ -98,12 +98,18 @@ def run_study(
         if progress is not None:
             progress.stop()
     if not quiet:
+        from dzvload.report.summary import summary
+
+        typer.echo(summary(target))
         typer.echo(f"{res.n_cases} cases ({len(res.mass_cases)} mass cases x {len(res.controllers)} controllers) -> {target}", err=True)
     if old is not None:
-        from dzvload.report.baseline import compare_metrics, format_diff
+        from dzvload.report.baseline import aircraft_note, compare_metrics, format_diff
         from dzvload.report.tables import read_metrics_csv
 
         diff = compare_metrics(old, read_metrics_csv(target / "metrics.csv"), rtol=rtol, atol=atol)
+        note = aircraft_note(Path(baseline), target)
+        if note:
+            typer.echo(note)
         if len(diff):
             typer.echo(f"{len(diff)} metrics differ from the baseline {baseline} (rtol={rtol:g}, atol={atol:g}):")
             typer.echo(format_diff(diff))
@@ -131,6 +137,15 @@ def register(app: typer.Typer) -> None:
         code = run_study(study, output, baseline, rtol, atol, quiet, plots=not no_plots, force=force)
         if code:
             raise typer.Exit(code)
+
+    @app.command("show")
+    def show_cmd(
+        results: Path = typer.Argument(..., metavar="RESULTS_DIR", help="A dzvload run results directory."),
+    ) -> None:
+        """Print a results directory's Table A.2/A.3 averages and the claims' verdicts."""
+        from dzvload.report.summary import summary
+
+        typer.echo(summary(results))
 
     @app.command("validate")
     def validate_cmd(study: str = typer.Argument(..., metavar="STUDY", help="Study YAML file.")) -> None:
@@ -162,11 +177,14 @@ def register(app: typer.Typer) -> None:
         atol: float = typer.Option(1e-9, "--atol", metavar="NUMBER", help="Absolute tolerance (unit of each metric)."),
     ) -> None:
         """Compare the metrics.csv of two results directories; exit 1 if any metric differs."""
-        from dzvload.report.baseline import compare_metrics, format_diff, read_results_metrics
+        from dzvload.report.baseline import aircraft_note, compare_metrics, format_diff, read_results_metrics
 
         old = read_results_metrics(Path(dir_a), "DIR_A")
         new = read_results_metrics(Path(dir_b), "DIR_B")
         diff = compare_metrics(old, new, rtol=rtol, atol=atol)
+        note = aircraft_note(Path(dir_a), Path(dir_b))
+        if note:
+            typer.echo(note)
         if len(diff):
             typer.echo(f"{len(diff)} metrics differ (rtol={rtol:g}, atol={atol:g}):")
             typer.echo(format_diff(diff))

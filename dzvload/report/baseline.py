@@ -70,8 +70,43 @@ def format_diff(diff, limit: int = 200) -> str:
     rows = []
     for r in diff.head(limit).itertuples(index=False):
         rel = "-" if r.rel_change != r.rel_change else f"{100.0 * r.rel_change:+.3g} %"
-        rows.append([r.mass_case, r.controller, r.signal, r.metric, num(r.old), num(r.new), rel])
-    text = tabulate(rows, headers=["mass case", "controller", "signal", "metric", "old", "new", "rel. change"], tablefmt="simple")
+        rows.append([r.mass_case, r.controller, r.signal, r.metric, r.unit, num(r.old), num(r.new), rel])
+    text = tabulate(rows, headers=["mass case", "controller", "signal", "metric", "unit", "old", "new", "rel. change"],
+                    tablefmt="simple")
     if len(diff) > limit:
         text += f"\n... and {len(diff) - limit} more"
     return text
+
+
+def aircraft_of(directory: Path) -> tuple[str, tuple]:
+    """A results directory's aircraft: its description and what identifies it.
+
+    From ``study_resolved.json`` (the aircraft section) and ``manifest.json`` (the SHA-256 of
+    the model files); ``("unknown", ())`` when neither is there.
+    """
+    import json
+
+    root = Path(directory)
+    try:
+        ac = json.loads((root / "study_resolved.json").read_text(encoding="utf-8")).get("aircraft", {})
+    except (OSError, ValueError):
+        ac = {}
+    try:
+        inputs = json.loads((root / "manifest.json").read_text(encoding="utf-8")).get("inputs", [])
+    except (OSError, ValueError):
+        inputs = []
+    files = tuple(sorted((Path(i.get("path", "")).name, i.get("sha256", "")) for i in inputs
+                         if str(i.get("role", "")).startswith(("aircraft", "mass_cases"))))
+    if not ac and not files:
+        return "unknown", ()
+    name = f"built-in {ac['builtin']}" if ac.get("builtin") else "model files " + ", ".join(n for n, _ in files)
+    return name, (ac.get("builtin"), ac.get("config"), files)
+
+
+def aircraft_note(dir_a: Path, dir_b: Path) -> str | None:
+    """One line when two results directories come from different aircraft, else None."""
+    (name_a, key_a), (name_b, key_b) = aircraft_of(dir_a), aircraft_of(dir_b)
+    if not key_a or not key_b or key_a == key_b:
+        return None
+    return (f"note: the two results come from different aircraft ({name_a} and {name_b}): "
+            "their metrics differ because the airframes do, not by a regression")

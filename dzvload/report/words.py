@@ -394,6 +394,22 @@ def claim_verdicts(lines: Sequence[str]) -> dict[str, str]:
     return out
 
 
+_SUBJECT = re.compile(r"^- \*\*C\d\*\* \((?:.+? loses its benefit off its design frequency, )?(.+?) "
+                      r"(?:reduces|loses less|slightly)")
+
+
+def claim_list(lines: Sequence[str]) -> list[tuple[str, str]]:
+    """Every claim line's ``("C2 (DZV)", "holds")``: the claim, its shaper where it has one, the verdict."""
+    out = []
+    for line in lines:
+        m = _VERDICT.match(line)
+        if not m:
+            continue
+        s = _SUBJECT.match(line)
+        out.append((m.group(1) + (f" ({s.group(1)})" if s else ""), m.group(2) or m.group(3)))
+    return out
+
+
 def paper_section(df, ctx: ReportContext, comparison, paper_df) -> list[str]:
     """The paper's Tables A.2/A.3 beside this study's, and the claims on both sets of numbers.
 
