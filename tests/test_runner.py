@@ -357,3 +357,15 @@ def test_a_total_peak_without_its_1g_load_says_so(tmp_path):
     study["metrics"]["peak"] = "incremental"
     res, _ = runner.load_and_resolve(_write(tmp_path, study))
     assert not [w for w in res.warnings if "static_loads" in w]
+
+
+def test_a_study_without_an_actuator_says_which_it_uses(tmp_path):
+    study = {"name": "act", "aircraft": {"builtin": "nacre_bwb_surrogate"}, "mass_cases": [{"id": 4}],
+             "controllers": [{"type": "none"}], "maneuver": {"type": "push_pull", "push_deg": -2, "pull_deg": 2},
+             "simulation": {"duration_s": 5.0, "dt_s": 0.005}}
+    res, _ = runner.load_and_resolve(_write(tmp_path, study))
+    (note,) = [w for w in res.warnings if w.startswith("actuator:")]
+    assert "rate_limit_deg_s 30" in note and "min_deg -30" in note
+    study["actuator"] = {"elevator": {"rate_limit_deg_s": 30.0}}
+    res, _ = runner.load_and_resolve(_write(tmp_path, study))
+    assert not [w for w in res.warnings if w.startswith("actuator:")]

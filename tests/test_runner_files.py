@@ -176,7 +176,7 @@ def test_no_eta_z_law_possible_is_a_warning(surrogate, tmp_path, capsys):
         main(["run", str(p), "--output", str(tmp_path / "out"), "--no-plots"])
     err = capsys.readouterr().err
     assert info.value.code == 0, err
-    warns = [ln for ln in err.splitlines() if ln.startswith("warning: ")]
+    warns = [ln for ln in err.splitlines() if ln.startswith("warning: ") and not ln.startswith("warning: actuator:")]
     assert warns == ["warning: aircraft: no eta_z_law output and no nz_tip_right to form it (Eq. 17): "
                      "the eta_z-law figures are left out"]
 

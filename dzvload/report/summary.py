@@ -39,7 +39,7 @@ def averages_table(results_dir: Path) -> str:
 
 
 def claims_lines(results_dir: Path) -> list[str]:
-    """``C1: holds`` ... from report.md's claims section (empty when it has none)."""
+    """``C1 (...): holds`` ... from report.md's claims section, the evaluated ones (empty when none is)."""
     from dzvload.report.words import claim_list
 
     path = results_dir / "report.md"
@@ -51,7 +51,7 @@ def claims_lines(results_dir: Path) -> list[str]:
     except StopIteration:
         return []
     end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    return [f"{c}: {v}" for c, v in claim_list(lines[start:end])]
+    return [f"{c}: {v}" for c, v in claim_list(lines[start:end]) if v != "not evaluated"]
 
 
 def summary(results_dir: str | Path) -> str:

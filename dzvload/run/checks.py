@@ -4,7 +4,8 @@ Which signals are recorded and which the engine must record for the metrics; the
 default loads and delay signals narrowed to those the model has; every closed loop stable
 with no limit active, its lightly damped modes resolved by the time step, the engine's
 ``|lambda| dt`` bound; a note (no error) when a shaper's delay is shorter than a few steps,
-and one when a total-load peak (``metrics.peak: total``) has no 1 g load to add.
+one when a total-load peak (``metrics.peak: total``) has no 1 g load to add, and one when
+the study leaves the actuator to its default (its limits change every load).
 Every failure is one line at the YAML path (:mod:`dzvload.errors`).
 """
 
@@ -142,3 +143,13 @@ def static_load_notes(study, mcs: list[MassCase]) -> list[str]:
             notes.append(f"{mc.where}.static_loads: no 1 g value of {', '.join(missing)}; metrics.peak: total "
                          f"adds 0 to {'its' if len(missing) == 1 else 'their'} peaks (give the 1 g loads, or peak: incremental)")
     return notes
+
+
+def default_actuator_notes(study) -> list[str]:
+    """A note when the study gives no ``actuator`` section (or no ``actuator.elevator``)."""
+    given = "actuator" in study.model_fields_set and "elevator" in study.actuator.model_fields_set
+    if given:
+        return []
+    a = study.actuator.elevator
+    return [f"actuator: not given - the default elevator actuator is used (tau_s {a.tau_s:g}, rate_limit_deg_s "
+            f"{a.rate_limit_deg_s:g}, min_deg {a.min_deg:g}, max_deg {a.max_deg:g}: the paper's, section 5)"]

@@ -20,7 +20,13 @@ import numpy as np
 
 from dzvload import study as S
 from dzvload.errors import InputError, ModelError, located
-from dzvload.run.checks import check_signals, check_time_step, signals_of_the_model, static_load_notes
+from dzvload.run.checks import (
+    check_signals,
+    check_time_step,
+    default_actuator_notes,
+    signals_of_the_model,
+    static_load_notes,
+)
 from dzvload.run.elements import FeedForward, build_controllers
 from dzvload.run.plants import MassCase, build_actuator, input_record, mass_cases
 
@@ -140,6 +146,7 @@ def resolve(study, base_dir: Path | str, *, check: bool = True) -> Resolved:
     study = signals_of_the_model(study, outputs)
     record, engine = check_signals(study, outputs)
     warns.extend(static_load_notes(study, mcs))
+    warns.extend(default_actuator_notes(study))
     ctrls = build_controllers(study, warns)
     t = time_grid(study.simulation)
     pilot = pilot_signal(study, t, base_dir, inputs)
