@@ -162,3 +162,28 @@ def test_cli_errors_are_one_line_exit_2(tiny, tmp_path, capsys):
     assert e.value.code == 2
     msg = capsys.readouterr().err.strip().splitlines()
     assert len(msg) == 1 and msg[0].startswith("error: sweep.parameters[0].path"), msg
+
+
+def test_cli_sweep_names_its_unstable_points(tiny, tmp_path):
+    """An alpha sensor of the wrong sign turns the SAS into positive feedback: the sweep does
+    not simulate those cases and its last lines name each point, mass case and parameter."""
+    from typer.testing import CliRunner
+
+    d = tiny["dir"]
+    sw = {"parameters": [{"path": "plant.output_gain[alpha]", "values": [1.0, -1.0]}]}
+    (tmp_path / "sw.yaml").write_text(yaml.safe_dump({"sweep": sw}), encoding="utf-8")
+    r = CliRunner().invoke(_app(), ["sweep", str(d / "study.yaml"), "--sweep", str(tmp_path / "sw.yaml"),
+                                    "-o", str(tmp_path / "out"), "-j", "1", "--no-report"])
+    assert r.exit_code == 0, r.output
+    lines = r.output.splitlines()
+    i = next(k for k, ln in enumerate(lines) if "loops unstable with the perturbation" in ln)
+    n = int(lines[i].split()[1])
+    listed = lines[i + 1:i + 1 + n]
+    assert n >= 1 and all(ln.startswith("  point 1, mass case ") and ln.endswith("(plant.output_gain[alpha] -1)")
+                          for ln in listed)
+    import pandas as pd
+
+    rows = pd.concat([pd.read_parquet(p) for p in sorted((tmp_path / "out" / "results").glob("*.parquet"))])
+    bad = rows[(rows.metric == "unstable")]
+    assert sorted(set(bad.mass_case)) == sorted(ln.split()[4].rstrip(":") for ln in listed)
+    assert set(bad.point) == {1}

@@ -93,10 +93,30 @@ def sweep_command(
         f"{summ.elapsed:.2f} s, {summ.case_steps_per_s:.4g} case-steps/s; {len(df)} rows in {rs.results}"
     )
     echo(f"digest: {store.digest(df)}")
+    for line in unstable_lines(df, robust):
+        echo(line)
     if report:
         written = robust.write_report(df, Path(output) / "robustness")
         echo(f"robustness report: {written['summary_md']} ({sum(k.startswith('plot:') for k in written)} plots)")
     return 0
+
+
+def unstable_lines(df, robust, limit: int = 20) -> list[str]:
+    """One line per sweep point and mass case whose perturbed loop was unstable (not simulated)."""
+    bad = robust.unstable_cases(df)
+    if not len(bad):
+        return []
+    params = robust.param_columns(df)
+    worst = bad.groupby(["point", "mass_case"], sort=True).agg(
+        value=("value", "max"), **{p: (p, "first") for p in params}).reset_index()
+    out = [f"warning: {len(worst)} (point, mass case) loops unstable with the perturbation, not simulated "
+           "(largest real part of their poles):"]
+    for d in worst.head(limit).to_dict("records"):
+        what = ", ".join(f"{p} {d[p]:.4g}" if isinstance(d[p], float) else f"{p} {d[p]}" for p in params)
+        out.append(f"  point {d['point']}, mass case {d['mass_case']}: {d['value']:+.4g} 1/s ({what})")
+    if len(worst) > limit:
+        out.append(f"  ... and {len(worst) - limit} more (robustness/ lists them all)")
+    return out
 
 
 def tune_command(
