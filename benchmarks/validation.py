@@ -10,7 +10,6 @@ as `dzvload model build` checks it (dzvload.aero.verify).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -19,9 +18,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))   # the Goland wing's beam model lives beside the tests
 
-from goland import CHORD, LENGTH, goland_wing  # noqa: E402
+from goland import dlm_gafs, goland_wing, strip_gafs  # noqa: E402
 
-from dzvload.aero import coupled, dlm, rfa  # noqa: E402
+from dzvload.aero import coupled, rfa  # noqa: E402
 from dzvload.aero.flutter import (  # noqa: E402
     TabulatedGaf,
     crossings,
@@ -30,31 +29,18 @@ from dzvload.aero.flutter import (  # noqa: E402
     pk_method,
     state_space_loci,
 )
-from dzvload.aero.strip import Strips, generalized_aic, spline_rows  # noqa: E402
 
 
 def goland_gafs(method: str):
     """Mass, stiffness, tabulated k and GAFs of the Goland wing's first four clamped modes."""
-    n = 16
-    g = goland_wing(n)
-    bm, ys, phi, b = g.beam, g.ys, g.phi, g.b
+    g = goland_wing(16)
     if method == "strip":
-        kin = np.array([spline_rows([0, 0.5 * (ys[i] + ys[i + 1]), 0], [0, 0, 1], [0, 1, 0], bm.nodes, [i, i + 1],
-                                    [0.5, 0.5], bm.n_dof) for i in range(n)])
-        st = Strips(None, None, None, np.full(n, b), np.full(n, 2 * (0.33 - 0.5)), np.diff(ys), np.ones(n),
-                    np.full(n, np.nan), np.zeros(n), kin, np.zeros(n), ("w",) * n)
-        kin_m = np.einsum("nid,dm->nim", kin, phi)
         ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
-        q = np.stack([generalized_aic(st, float(k), b, kin_in=kin_m)[0] for k in ks])
+        q = strip_gafs(g, ks)
     else:
-        mesh = dlm.rectangular_mesh(LENGTH, CHORD, 6, n, x_le=-0.33 * CHORD)
-        mesh = dataclasses.replace(mesh, element=mesh.strip)
-        kin_j = np.einsum("nid,dm->nim", dlm.beam_spline(bm, mesh.element, mesh.collocation, mesh.normal), phi)
-        kin_k = np.einsum("nid,dm->nim", dlm.beam_spline(bm, mesh.element, mesh.force_point, mesh.normal), phi)
-        aic = dlm.SymmetricAic(mesh, 0.0)
         ks = np.linspace(0.1, 1.2, 12)
-        q = np.array([np.einsum("nio,nid->od", kin_k, dlm.panel_loads(aic, k / b, kin_j, kin_k)[0]) for k in ks])
-    return phi.T @ bm.mass() @ phi, phi.T @ bm.stiffness() @ phi, ks, q, b
+        q = dlm_gafs(g, ks)
+    return g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, q, g.b
 
 
 def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds):

@@ -136,18 +136,12 @@ def test_goland_wing_flutter_with_doublet_lattice():
     the AR 6.7 wing puts flutter above the 2-D strip-theory 137 m/s.
     """
     import scipy.interpolate
-    from goland import CHORD, LENGTH, goland_wing
+    from goland import dlm_gafs, goland_wing
 
-    n = 16
-    g = goland_wing(n)
-    bm, phi, b, c = g.beam, g.phi, g.b, CHORD
-    mesh = dlm.rectangular_mesh(LENGTH, c, 6, n, x_le=-0.33 * c)
-    mesh = dataclasses.replace(mesh, element=mesh.strip)
-    kin_j = np.einsum("nid,dm->nim", dlm.beam_spline(bm, mesh.element, mesh.collocation, mesh.normal), phi)
-    kin_k = np.einsum("nid,dm->nim", dlm.beam_spline(bm, mesh.element, mesh.force_point, mesh.normal), phi)
-    aic = dlm.SymmetricAic(mesh, 0.0)
+    g = goland_wing(16)
+    bm, phi, b = g.beam, g.phi, g.b
     k_tab = np.linspace(0.2, 1.0, 9)
-    q_tab = np.array([np.einsum("nio,nid->od", kin_k, dlm.panel_loads(aic, k / b, kin_j, kin_k)[0]) for k in k_tab])
+    q_tab = dlm_gafs(g, k_tab)
     spline = scipy.interpolate.CubicSpline(k_tab, q_tab, axis=0)
     ks = np.geomspace(1.0, 0.2, 160)
     mass, stiff = phi.T @ bm.mass() @ phi, phi.T @ bm.stiffness() @ phi

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from goland import goland_wing
+from goland import goland_wing, strip_gafs
 from typer.testing import CliRunner
 
 from dzvload.aero import coupled, rfa
@@ -23,7 +23,6 @@ from dzvload.aero.flutter import (
     pk_method,
     state_space_loci,
 )
-from dzvload.aero.strip import Strips, generalized_aic, spline_rows
 from dzvload.cli import app, main
 
 RHO, B = 1.225, 0.1
@@ -85,17 +84,9 @@ def test_the_state_space_of_an_exact_rational_function_has_the_pk_roots():
 @pytest.fixture(scope="module")
 def goland():
     """Mass, stiffness and strip-theory GAFs of the first four clamped modes, tabulated in k."""
-    n = 16
-    g = goland_wing(n)
-    bm, ys, phi, b = g.beam, g.ys, g.phi, g.b
-    kin = np.array([spline_rows([0, 0.5 * (ys[i] + ys[i + 1]), 0], [0, 0, 1], [0, 1, 0], bm.nodes, [i, i + 1],
-                                [0.5, 0.5], bm.n_dof) for i in range(n)])
-    st = Strips(None, None, None, np.full(n, b), np.full(n, 2 * (0.33 - 0.5)), np.diff(ys), np.ones(n),
-                np.full(n, np.nan), np.zeros(n), kin, np.zeros(n), ("w",) * n)
-    kin_m = np.einsum("nid,dm->nim", kin, phi)
+    g = goland_wing(16)
     ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
-    q = np.stack([generalized_aic(st, float(k), b, kin_in=kin_m)[0] for k in ks])
-    return phi.T @ bm.mass() @ phi, phi.T @ bm.stiffness() @ phi, ks, q, b
+    return g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, strip_gafs(g, ks), g.b
 
 
 def test_goland_pk_flutter_equals_the_k_method_and_the_published_point(goland):

@@ -65,7 +65,7 @@ class RationalApprox:
         p = 1j * np.asarray(ks, float)
         lagf = p[:, None] / (p[:, None] + self.lags[None, :])
         out = (self.a0[None] + p[:, None, None] * self.a1[None] + (p * p)[:, None, None] * self.a2[None]
-               + np.einsum("rj,kj,jc->krc", self.d, lagf, self.e))
+               + _lag_part(self.d, lagf, self.e))
         return out
 
     def restrict(self, rows, cols) -> "RationalApprox":
@@ -83,7 +83,12 @@ class RationalApprox:
         p = np.asarray(s, complex) * b_ref / speed
         lagf = p[:, None] / (p[:, None] + self.lags[None, :])
         return (self.a0[None] + p[:, None, None] * self.a1[None] + (p * p)[:, None, None] * self.a2[None]
-                + np.einsum("rj,kj,jc->krc", self.d, lagf, self.e))
+                + _lag_part(self.d, lagf, self.e))
+
+
+def _lag_part(d: np.ndarray, lag: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``D diag(lag_k) E`` for every sample k: (n_k, n_rows, n_cols), as matrix products."""
+    return (lag[:, None, :] * d[None, :, :]) @ e
 
 
 def default_lags(k_max: float, n_lag: int) -> np.ndarray:
@@ -156,7 +161,8 @@ class _Problem:
             self.lmat[g] = _stack(lag_s if g == "s" else lag_f)   # (2nk, nlag)
         self.rs = _stack(self.resid)  # (2nk, nr, nc)
         # H_g = L_g^T P_g R  (nlag, nr, ncols in group)
-        self.h = {g: np.einsum("kj,kl,lrc->jrc", self.lmat[g], self.proj[g], self.rs[:, :, cols])
+        self.h = {g: (self.lmat[g].T @ (self.proj[g] @ self.rs[:, :, cols].reshape(2 * n_k, -1))).reshape(
+                      len(self.lags), n_r, len(cols))
                   for g, cols in self.groups}
         self.lpl = {g: self.lmat[g].T @ self.proj[g] @ self.lmat[g] for g, _ in self.groups}
 
@@ -172,7 +178,7 @@ class _Problem:
         """Stacked lag part ``D L_g E`` per column (real (2 n_k, n_r, n_c)) with each group's lag functions."""
         out = np.zeros_like(self.rs)
         for g, cols in self.groups:
-            out[:, :, cols] = np.einsum("kj,rj,jc->krc", self.lmat[g], d, e[:, cols])
+            out[:, :, cols] = _lag_part(d, self.lmat[g], e[:, cols])
         return out
 
     def coefficients(self, d: np.ndarray, e: np.ndarray, lags: np.ndarray | None = None):
@@ -190,7 +196,7 @@ class _Problem:
         lag_f = p[:, None] / (p[:, None] + lags[None, :])
         lag_s = lag_f - p[:, None] / lags[None, :]
         for g, cols in self.groups:
-            lagpart = np.einsum("kj,rj,jc->krc", lag_s if g == "s" else lag_f, d, e[:, cols])
+            lagpart = _lag_part(d, lag_s if g == "s" else lag_f, e[:, cols])
             r = self.rs[:, :, cols] - _stack(lagpart)
             b = self.bases[g]
             if b.shape[1]:
