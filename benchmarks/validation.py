@@ -10,6 +10,7 @@ as `dzvload model build` checks it (dzvload.aero.verify).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -86,6 +87,35 @@ def bwb_rows():
     return ac, out
 
 
+def roger_rows(mass_case: int = 4):
+    """The same check on Roger fits with 8 lags: the full model, and reduced by balanced SPA of
+    every state but the flight mechanics (the lag states reduced with the elastic ones)."""
+    import time
+
+    from dzvload.aero import config as cfgmod
+    from dzvload.aero.aircraft import build_aircraft
+    from dzvload.aero.pipeline import build_case, select_cases
+    from dzvload.aero.reduce import reduce_keep
+    from dzvload.aero.verify import response_comparison
+    from dzvload.blas import single_thread
+
+    cfg = cfgmod.load()
+    cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": 8})})
+    ac = build_aircraft(cfg)
+    out = []
+    with single_thread():
+        m = build_case(ac, select_cases(cfg, mass_case)[0])
+        resp = response_comparison(ac, m)
+        out.append(("full", m.full.n_states, resp, m.timings["rfa"]))
+        keep = [s for s in m.full.states if not s.startswith(("xi", "lag"))]
+        for n in (32, 40):
+            t0 = time.perf_counter()
+            red = reduce_keep(m.full, keep, n, "spa", (0.1, 30.0))
+            dt = time.perf_counter() - t0
+            out.append((f"balanced SPA to {n} states", n, response_comparison(ac, dataclasses.replace(m, full=red.model)), dt))
+    return out
+
+
 def main() -> None:
     speeds = np.linspace(20.0, 200.0, 181)
     table = flutter_row("Goland, strip theory", "Goland 1945, J. Appl. Mech. 12(4): 137 m/s, 70.7 rad/s (sea level)",
@@ -93,6 +123,7 @@ def main() -> None:
     table += flutter_row("Goland, doublet lattice 6 x 16", "SHARPy linear UVLM regression test: 166 m/s at rho 1.02",
                          (166.0, 70.0), *goland_gafs("dlm"), 1.02, speeds)
     ac, bwb = bwb_rows()
+    roger = roger_rows()
     lines = [
         "# Validation",
         "",
@@ -152,6 +183,26 @@ def main() -> None:
         "errors between outputs without bringing all below 10 %. `dzvload model build` says so in",
         "a warning per mass case (`--strict` refuses such a plant); the shipped studies' plants",
         "carry this misfit.",
+        "",
+        "Roger's fit with 8 lags per column (its fit now takes 1.7 s per mass case), mass case 4, the",
+        "same check; the reduced models keep the flight-mechanics states and reduce the elastic and",
+        "lag states together by balanced singular perturbation:",
+        "",
+        "| model | states | response error (worst output) | Mx | eta_z law | time [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, n, resp, dt in roger:
+        worst = max(resp, key=resp.get)
+        lines.append(f"| {label} | {n} | {resp[worst]:.1%} ({worst}) | {resp['Mx']:.1%} | {resp['eta_z_law']:.1%} | "
+                     f"{dt:.1f} |")
+    lines += [
+        "",
+        "(time: the fit for the full model, the reduction for the others). Roger's fit passes the",
+        "5 % check where the minimum-state fit misses by tens of percent. Its 976-state full model",
+        "costs 25-60 s of reduction per mass case and, in `model build`, 84 s for the resonance",
+        "peaks of the build summary and 13 s for the check (frequency responses solved per",
+        "frequency: the repeated lag roots make the eigenvector basis ill-conditioned); until those",
+        "are fast it is not the packaged aircraft's default.",
         "",
         "The k-method orders its branches by frequency at each k and does not track modes; on the",
         "free aircraft, where the first wing mode couples with the rigid-body pitch, it can miss",
