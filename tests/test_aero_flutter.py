@@ -229,3 +229,21 @@ def test_model_build_checks_its_plant_and_strict_refuses_a_misfit(tmp_path, caps
     err = capsys.readouterr().err.strip()
     assert exc.value.code == 2 and len(err.splitlines()) == 1 and "--strict: nothing written" in err
     assert not strict.exists()
+
+
+def test_schur_frequency_response_equals_the_per_frequency_solve():
+    """Above SCHUR_STATES a frequency response takes one Schur decomposition; it equals the
+    per-frequency LU solve it replaces (a 260-state plant with a 60-fold repeated pole, as
+    Roger's lag roots give, so its eigenvector basis is useless)."""
+    from dzvload.models.statespace import SCHUR_STATES, Plant, freqresp_schur
+
+    rng = np.random.default_rng(7)
+    n = SCHUR_STATES + 60
+    a = rng.normal(size=(n, n)) / np.sqrt(n) - 2.0 * np.eye(n)
+    a[:60, :60] = -3.0 * np.eye(60) + np.diag(np.ones(59), 1) * 1e-3     # nearly defective block
+    b, c, d = rng.normal(size=(n, 1)), rng.normal(size=(2, n)), rng.normal(size=(2, 1))
+    w = np.geomspace(0.1, 30.0, 17)
+    ref = np.array([c @ np.linalg.solve(1j * x * np.eye(n) - a, b) + d for x in w])
+    assert np.max(np.abs(freqresp_schur(a, b, c, d, w) - ref)) < 1e-11 * np.max(np.abs(ref))
+    p = Plant(a, b, c, d, inputs=("u",), outputs=("y1", "y2"), states=tuple(f"x{i}" for i in range(n)))
+    assert np.max(np.abs(p.freqresp("u", "y2", w) - ref[:, 1, 0])) < 1e-11 * np.max(np.abs(ref))

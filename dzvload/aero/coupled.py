@@ -52,8 +52,9 @@ FM_NAMES = ("x", "u", "h", "w", "theta", "q")
 def freqresp(a, b, c, d, w) -> np.ndarray:
     """G(jw) = C (jw I - A)^-1 B + D, shape (n_w, p, m).
 
-    Diagonalises A once (modal form) when its eigenvectors are well conditioned, else
-    solves a linear system per frequency.
+    Diagonalises A once (modal form) when its eigenvectors are well conditioned, else one
+    Schur decomposition and a triangular solve per frequency
+    (:func:`dzvload.models.statespace.freqresp_schur`).
     """
     import scipy.linalg
 
@@ -63,11 +64,9 @@ def freqresp(a, b, c, d, w) -> np.ndarray:
         cv = c @ v
         vb = np.linalg.solve(v, b)
         return np.einsum("pi,ki,im->kpm", cv, 1.0 / (1j * w[:, None] - lam[None, :]), vb) + d[None]
-    n = a.shape[0]
-    out = np.empty((len(w), c.shape[0], b.shape[1]), dtype=complex)
-    for i, wi in enumerate(w):
-        out[i] = c @ scipy.linalg.solve(1j * wi * np.eye(n) - a, b) + d
-    return out
+    from dzvload.models.statespace import freqresp_schur
+
+    return freqresp_schur(a, b, c, d, w)
 
 
 def eq13_transform(speed: float) -> np.ndarray:

@@ -209,8 +209,9 @@ class Plant:
         """Exact frequency response G(jw) from *input* to *output*.
 
         ``G(jw) = C (jw I - A)^-1 B + D``: one LU solve of ``(jw I - A) x = B`` per
-        frequency (numpy's batched solve; no fitting, no Padé). Tests check it against
-        python-control's evaluation, which does the same solve but costs ~1.3 s to import.
+        frequency (numpy's batched solve; no fitting, no Padé); above :data:`SCHUR_STATES`
+        states :func:`freqresp_schur`. Tests check it against python-control's evaluation,
+        which does the same solve but costs ~1.3 s to import.
 
         Parameters
         ----------
@@ -233,6 +234,8 @@ class Plant:
         d = self.D[j, i]
         if n == 0:
             return np.full(w_arr.shape, d, dtype=complex)
+        if n > SCHUR_STATES:
+            return freqresp_schur(self.A, self.B[:, [i]], self.C[[j], :], self.D[[j]][:, [i]], w_arr)[:, 0, 0]
         out = np.empty(w_arr.shape, dtype=complex)
         b, c = self.B[:, i].astype(complex), self.C[j, :]
         eye = np.eye(n)
@@ -364,6 +367,50 @@ class Plant:
         if miss_out:
             raise ModelError(f"{plant.name}.outputs", ", ".join(miss_out), "outputs the study needs (map names with a signal map)")
         return plant
+
+
+#: Above this many states a frequency response takes one Schur decomposition and a
+#: triangular solve per frequency (O(n^2)) instead of an LU solve per frequency (O(n^3)).
+SCHUR_STATES = 200
+
+
+_SCHUR_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _complex_schur(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(T, Z)`` of ``A = Z T Z^H``, remembered for the last few matrices (by their bytes):
+    a resonance search evaluates one plant at many single frequencies."""
+    import hashlib
+
+    import scipy.linalg
+
+    key = hashlib.sha256(np.ascontiguousarray(a).tobytes() + str(a.shape).encode()).hexdigest()
+    if key not in _SCHUR_CACHE:
+        if len(_SCHUR_CACHE) >= 4:
+            _SCHUR_CACHE.pop(next(iter(_SCHUR_CACHE)))
+        _SCHUR_CACHE[key] = scipy.linalg.schur(a, output="complex")
+    return _SCHUR_CACHE[key]
+
+
+def freqresp_schur(a, b, c, d, w) -> np.ndarray:
+    """``G(jw) = C (jw I - A)^-1 B + D`` for every frequency, shape (n_w, p, m).
+
+    One complex Schur decomposition ``A = Z T Z^H`` (backward stable, whatever the
+    conditioning of A's eigenvectors: repeated aerodynamic lag roots make that basis
+    useless), then ``(jw I - T) x = Z^H B`` by back substitution per frequency.
+    """
+    import scipy.linalg
+
+    t, z = _complex_schur(np.asarray(a, float))
+    bz = z.conj().T @ np.asarray(b, complex)
+    cz = np.asarray(c, complex) @ z
+    w = np.asarray(w, float)
+    out = np.empty((w.size, cz.shape[0], bz.shape[1]), dtype=complex)
+    eye = np.eye(t.shape[0])
+    for k, wk in enumerate(w):
+        x = scipy.linalg.solve_triangular(1j * wk * eye - t, bz, check_finite=False)
+        out[k] = cz @ x + d
+    return out
 
 
 def response_peaks(
