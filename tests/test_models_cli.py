@@ -45,3 +45,32 @@ def test_model_export_npz(tmp_path, capsys):
     assert code == 0
     p = read_npz(out.strip())
     assert p.inputs == ("elevator",) and "eta_z_law" in p.outputs and p.meta["mass_case"] == 2
+
+
+def test_info_describes_a_plant_file_and_a_chain_config(tmp_path, capsys):
+    """A plant file: its poles and modes are the eigenvalues of its A (a second method: numpy),
+    its SAS loop's stability and its meta's 1 g loads are shown; a chain YAML gives its full
+    plants; two sources at once are refused in one line."""
+    import numpy as np
+
+    from dzvload.models.io import read_plant, write_npz
+    from dzvload.models.surrogate import build_mass_cases, load_aircraft_config
+
+    case = build_mass_cases(load_aircraft_config(None), ids=[4])[0]
+    plant = case.plant
+    from dataclasses import replace
+
+    plant = replace(plant, meta=dict(plant.meta or {}, sas_gains=dict(case.sas_gains), static_loads=dict(case.static_loads)))
+    write_npz(plant, tmp_path / "mc4.npz")
+    code, out, _ = run(["model", "info", "--plant", str(tmp_path / "mc4.npz"), "--json"], capsys)
+    assert code == 0
+    (s,) = json.loads(out)["plants"]
+    ev = np.linalg.eigvals(read_plant(tmp_path / "mc4.npz").A)
+    light = sorted(abs(z) for z in ev if z.imag > 0 and -z.real / abs(z) < 0.3)
+    assert [m["wn_rad_s"] for m in s["lightly_damped_modes"]] == pytest.approx(light, rel=1e-5)
+    assert s["sas_stable"] is True and s["static_loads"]["Mx"] == pytest.approx(case.static_loads["Mx"], rel=1e-5)
+    assert s["open_loop_stable"] == bool(np.max(ev.real) < 0)
+    code, out, _ = run(["model", "info", "--config", "configs/aircraft/bwb_fem.yaml", "--mass-case", "4"], capsys)
+    assert code == 0 and "200 states" in out and "eta_z law peaks" in out
+    code, _, err = run(["model", "info", "--plant", str(tmp_path / "mc4.npz"), "--config", "x.yaml"], capsys)
+    assert code == 2 and err.strip().startswith("error: --config: one of --aircraft, --plant, --config")

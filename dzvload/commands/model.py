@@ -94,16 +94,126 @@ def _text(s: dict) -> str:
     return "\n".join(lines)
 
 
+def plant_summary(plant, tau: float = 0.05) -> dict:
+    """What ``model info`` shows for any plant (a file's or the chain's; JSON-friendly, SI).
+
+    Open-loop poles, the lightly damped modes (damping ratio below 0.3), the SAS loop's poles
+    when the plant's meta has SAS gains (an actuator of time constant ``tau`` [s]), the
+    eta_z-law resonance peaks when the plant has that output, and the meta's 1 g loads.
+    """
+    import numpy as np
+
+    from dzvload.models.laws import loop_poles, sas_loop
+    from dzvload.models.statespace import response_peaks
+
+    ev = plant.poles()
+    up = [z for z in ev if z.imag >= 0]
+
+    def modes(roots):
+        out = []
+        for z in sorted(roots, key=abs):
+            wn = abs(z)
+            if z.imag > 0 and wn > 0 and -z.real / wn < 0.3:
+                out.append({"wn_rad_s": float(wn), "zeta": float(-z.real / wn)})
+        return out
+
+    meta = dict(plant.meta or {})
+    gains = meta.get("sas_gains")
+    s = {"name": plant.name, "states": plant.n_states, "inputs": list(plant.inputs), "outputs": list(plant.outputs),
+         "open_loop_stable": bool(np.max(ev.real) < 0),
+         "unstable_poles": [[float(z.real), float(z.imag)] for z in up if z.real > 0],
+         "lightly_damped_modes": modes(up), "static_loads": meta.get("static_loads"),
+         "sas_gains": None if gains is None else {k: gains[k] for k in ("k_alpha", "k_q") if k in gains}}
+    if gains is not None and "elevator" in plant.inputs and {"alpha", "q"} <= set(plant.outputs):
+        loop = sas_loop(plant, s["sas_gains"], tau)
+        lp = loop_poles(loop)
+        s["sas_stable"] = bool(np.max(lp.real) < 0)
+        s["sas_lightly_damped_modes"] = modes([z for z in lp if z.imag >= 0])
+    if "eta_z_law" in plant.outputs and "elevator" in plant.inputs:
+        s["eta_z_peaks_open_loop"] = [{"w_rad_s": w, "dB": db}
+                                      for w, db in response_peaks(plant, "elevator", "eta_z_law", 0.3, 60.0, n=600)]
+    return s
+
+
+def _plant_text(s: dict) -> str:
+    lines = [f"{s['name']}: {s['states']} states, inputs {', '.join(s['inputs'])}; outputs {', '.join(s['outputs'])}",
+             "  open loop " + ("stable" if s["open_loop_stable"] else "UNSTABLE: " + ", ".join(
+                 f"{re:+.4f}{im:+.4f}j 1/s" for re, im in s["unstable_poles"])),
+             "  lightly damped modes (zeta < 0.3): " + (", ".join(f"{m['wn_rad_s']:.3f} rad/s ({m['zeta']:.3f})"
+                                                                   for m in s["lightly_damped_modes"][:8]) or "none")]
+    if s.get("sas_gains"):
+        g = s["sas_gains"]
+        lines.append(f"  SAS gains (meta): k_alpha {g.get('k_alpha', float('nan')):.4f}, k_q {g.get('k_q', 0.0):.4f} s; "
+                     f"with SAS and a 0.05 s actuator {'stable' if s.get('sas_stable') else 'UNSTABLE'}; modes "
+                     + ", ".join(f"{m['wn_rad_s']:.3f} ({m['zeta']:.3f})" for m in s.get("sas_lightly_damped_modes", [])[:6]))
+    if s.get("eta_z_peaks_open_loop"):
+        lines.append("  eta_z law peaks, open loop: " + ", ".join(f"{p['w_rad_s']:.3f} rad/s ({p['dB']:.1f} dB)"
+                                                                 for p in s["eta_z_peaks_open_loop"]))
+    if s.get("static_loads"):
+        lines.append("  1 g wing-root loads [N, N m] (meta): "
+                     + ", ".join(f"{k} {v:.4g}" for k, v in s["static_loads"].items()))
+    return "\n".join(lines)
+
+
+def _info_other(plant_file: Optional[Path], config: Optional[Path], mass_case, as_json: bool) -> None:
+    import json
+
+    from dzvload.errors import InputError
+
+    if plant_file is not None:
+        from dzvload.models.io import read_plant
+
+        if not plant_file.is_file():
+            raise InputError("--plant", str(plant_file), "an existing .npz or .mat plant file")
+        plants = [read_plant(plant_file)]
+        what = str(plant_file)
+    else:
+        from dzvload.aero import config as cfgmod
+        from dzvload.aero.aircraft import build_aircraft
+        from dzvload.aero.pipeline import build_case, select_cases
+        from dzvload.blas import single_thread
+
+        cfg = cfgmod.load(config)
+        ac = build_aircraft(cfg)
+        numbers = mass_case or [None]
+        if len(numbers) > 1:
+            raise InputError("--mass-case", mass_case, "one mass case with --config (or none: all)")
+        with single_thread():
+            plants = [build_case(ac, c).full for c in select_cases(cfg, numbers[0])]
+        from dataclasses import replace
+
+        plants = [replace(p, name=f"{cfg.name} mass case {c.number}") for p, c in zip(plants, select_cases(cfg, numbers[0]))]
+        what = str(config or cfgmod.default_config_path())
+    summaries = [_round(plant_summary(p)) for p in plants]
+    if as_json:
+        typer.echo(json.dumps({"source": what, "plants": summaries}, indent=1, sort_keys=True))
+        return
+    typer.echo(f"{what}:")
+    for s in summaries:
+        typer.echo("")
+        typer.echo(_plant_text(s))
+
+
 @model_app.command("info")
 def info(
-    aircraft: Optional[Path] = typer.Option(None, "--aircraft", metavar="FILE", help="Aircraft YAML (default: built-in NACRE-class BWB surrogate)."),
+    aircraft: Optional[Path] = typer.Option(None, "--aircraft", metavar="FILE", help="Surrogate aircraft YAML (default: built-in NACRE-class BWB surrogate)."),
+    plant_file: Optional[Path] = typer.Option(None, "--plant", metavar="FILE", help="A plant file (.npz or .mat, e.g. from model build) instead of the surrogate."),
+    config: Optional[Path] = typer.Option(None, "--config", metavar="FILE", help="An aeroelastic-chain YAML (e.g. configs/aircraft/bwb_fem.yaml): its full plants."),
     mass_case: Optional[list[int]] = typer.Option(None, "--mass-case", metavar="ID", help="Mass case id (repeatable; default: all)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
 ) -> None:
     """Poles (open loop, SAS), modes, static margin and eta_z-law peaks per mass case."""
     import json
 
+    from dzvload.errors import InputError
     from dzvload.models.surrogate import build_mass_cases, load_aircraft_config
+
+    given = [n for n, v in (("--aircraft", aircraft), ("--plant", plant_file), ("--config", config)) if v is not None]
+    if len(given) > 1:
+        raise InputError(given[1], "", "", message=f"{given[1]}: one of --aircraft, --plant, --config (not {', '.join(given)})")
+    if plant_file is not None or config is not None:
+        _info_other(plant_file, config, mass_case, as_json)
+        return
 
     cfg = load_aircraft_config(aircraft)
     cases = build_mass_cases(cfg, ids=mass_case or None)
