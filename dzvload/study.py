@@ -98,12 +98,15 @@ class SignalMap(_Model):
 
     elevator: str = Field(description="Name (or 0-based index as a string) of the elevator input in the file [rad].")
     outputs: dict[str, str] = Field(
+        default_factory=dict,
         description=(
-            "Standard output name -> name (or 0-based index as a string) in the file. Standard names: "
+            "Standard output name -> name (or 0-based index as a string) in the file; one file output "
+            "may feed several standard names (a symmetric model's tips). Outputs the file already names "
+            "by their standard names need no entry. Standard names: "
             "alpha [rad], q [rad/s], theta [rad], nz_cg, nz_tip_left, nz_tip_right, eta_z_law [m/s^2], "
             "Fx, Fy, Fz [N], Mx, My, Mz [N m]. eta_z_law (Eq. 17) is formed from the three accelerations "
             "when it is not given."
-        )
+        ),
     )
 
     @field_validator("outputs")

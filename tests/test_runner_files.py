@@ -97,6 +97,35 @@ def test_mat_file_with_prefixes(surrogate, tmp_path):
     np.testing.assert_allclose(out.signals[("7", "DZV")]["My"], ref, atol=1e-9 * np.abs(ref).max())
 
 
+def test_one_file_signal_feeds_both_tips_and_standard_names_need_no_map(surrogate, tmp_path):
+    """A symmetric model with one tip acceleration maps it to both tips (the surrogate's two tip
+    rows are equal, so the results are the built-in ones); a file whose outputs already carry
+    the standard names needs only its elevator, here by its 0-based index."""
+    from dzvload.models.io import write_npz
+
+    cases, out_b, _ = surrogate
+    c = cases["4"]
+    pl = _user_plant(c.plant)
+    write_npz(pl.select(outputs=[o for o in pl.outputs if o != "nz_R"]), tmp_path / "sym.npz")
+    sig = _signals()
+    sig["outputs"]["nz_tip_right"] = "nz_L"
+    st = _study({"signals": sig}, [_mass_case(c, file="sym.npz")])
+    (tmp_path / "sym.yaml").write_text(yaml.safe_dump(st, sort_keys=False))
+    res, _ = runner.load_and_resolve(tmp_path / "sym.yaml")
+    out, _ = runner.run(res)
+    for s in ("nz_tip_left", "nz_tip_right", "eta_z_law", "Mx"):
+        ref = out_b.signals[("4", "DZV")][s]
+        np.testing.assert_allclose(out.signals[("4", "DZV")][s], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    std = c.plant.select(outputs=[o for o in c.plant.outputs if o != "eta_z_law"])
+    write_npz(std, tmp_path / "std.npz")
+    st = _study({"signals": {"elevator": "0"}}, [_mass_case(c, file="std.npz")])
+    (tmp_path / "std.yaml").write_text(yaml.safe_dump(st, sort_keys=False))
+    res, _ = runner.load_and_resolve(tmp_path / "std.yaml")
+    out, _ = runner.run(res)
+    ref = out_b.signals[("4", "DZV")]["eta_z_law"]
+    np.testing.assert_allclose(out.signals[("4", "DZV")]["eta_z_law"], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+
+
 # ------------------------------------------------------------------- bad model files
 
 

@@ -12,7 +12,7 @@ recorded with its SHA-256.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
@@ -240,17 +240,23 @@ def _standard_names(study, raw, rel: str):
     if elevator is None:
         raise located(ModelError, "aircraft.signals.elevator", repr(sig.elevator), f"an input of {rel}: {', '.join(names_in)}")
     mapping = {elevator: "elevator"}
+    extra: list[tuple[str, str]] = []          # (file output, another standard name it feeds)
     for std, name in sig.outputs.items():
         got = _file_signal(name, names_out)
         if got is None:
             raise located(ModelError, f"aircraft.signals.outputs.{std}", repr(name), f"an output of {rel}: {', '.join(names_out)}")
         if got in mapping:
-            raise located(ModelError, f"aircraft.signals.outputs.{std}", repr(name), "a file signal mapped to one standard name only")
-        mapping[got] = std
-    clash = [n for n in names_out if n not in mapping and n in mapping.values()]
+            extra.append((got, std))           # one file signal, several standard names (a symmetric model's tips)
+        else:
+            mapping[got] = std
+    clash = [n for n in names_out if n not in mapping and n in set(mapping.values()) | {s for _, s in extra}]
     if clash:
         raise located(ModelError, "aircraft.signals.outputs", repr(clash[0]),
                    f"a map that does not give a standard name already used by another output of {rel}")
+    if extra:
+        rows = list(range(len(names_out))) + [names_out.index(f) for f, _ in extra]
+        raw = replace(raw, C=raw.C[rows], D=raw.D[rows], outputs=tuple(names_out) + tuple(f"{f} ({s})" for f, s in extra))
+        mapping.update({f"{f} ({s})": s for f, s in extra})
     try:
         return raw.rename(mapping, where="aircraft.signals")
     except DzvloadError as exc:
