@@ -235,3 +235,23 @@ def test_cli_plot_one_figure_and_bad_directory(run, tmp_path):
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and bad.stderr.startswith("error: RESULTS_DIR")
     assert "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize("loads, shape", [(("Fz", "Mx"), (1, 2)), (("Fx", "Fz", "Mx"), (2, 2)), (("My",), (1, 1))])
+def test_load_figures_have_a_panel_per_load_and_span_the_whole_run(loads, shape):
+    """A two-load study gets two panels, not a 3 x 2 grid with four empty ones; every panel and
+    the total-absorbed figure show the whole run, and each line is the history over the
+    reference's peak."""
+    t = np.linspace(0.0, 20.0, 2001)
+    hist = {"none": {ld: np.sin(t) * np.exp(-t) * (k + 2) for k, ld in enumerate(loads)},
+            "DZV": {ld: 0.5 * np.sin(t) * np.exp(-t) * (k + 2) for k, ld in enumerate(loads)}}
+    styles = report_styles.controller_styles(["none", "DZV"])
+    fig = figures.plot_loads(t, hist, styles, "4")
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(shown) == len(loads) and len(fig.axes) == shape[0] * shape[1]
+    for ax in shown:
+        assert ax.get_xlim() == (0.0, 20.0)
+        ys = {ln.get_color(): ln.get_ydata() for ln in ax.get_lines()}
+        assert np.max(np.abs(ys[styles["none"].color])) == pytest.approx(1.0)
+    fig = figures.plot_total_absorbed(t, {c: v[loads[0]] for c, v in hist.items()}, styles, loads[0], "4")
+    assert all(ax.get_xlim() == (0.0, 20.0) for ax in fig.axes)

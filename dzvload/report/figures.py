@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -149,25 +149,6 @@ def mark_modes(ax, modes: Sequence[float], color: str = "0.45", annotate: int = 
             last = w
 
 
-def active_window(t: np.ndarray, series: Iterable[np.ndarray], fraction: float = 0.01) -> tuple[float, float]:
-    """Time span in which any of the signals is away from its final value by > *fraction* of its range.
-
-    Returns ``(t[0], t_last + margin)`` (margin: 10 % of the span plus 0.5 s), so quiet tails
-    of a long run do not squeeze the response.
-    """
-    last = t[0]
-    for y in series:
-        y = np.asarray(y, dtype=float)
-        dev = np.abs(y - y[-1])
-        span = float(np.max(y) - np.min(y))
-        if span > 0:
-            idx = np.nonzero(dev > fraction * span)[0]
-            if idx.size:
-                last = max(last, float(t[idx[-1]]))
-    end = min(float(t[-1]), last + 0.1 * (last - float(t[0])) + 0.5)
-    return float(t[0]), end if end > t[0] else float(t[-1])
-
-
 def plot_design_graph(data: Mapping[float, Mapping[str, np.ndarray]]):
     """Fig. 1: gain A and normalised delay T·w0 versus zeta for several alpha.
 
@@ -302,8 +283,10 @@ def plot_freqresp_with_controllers(w: np.ndarray, plants: Mapping[str, np.ndarra
         mark_modes(ax, modes.get(mc, []))
         ax.set_title(mass_case_label(mc), loc="left")
     top = max(np.max(d) for d in all_db)
+    # the lowest in-band response of the reference (the aircraft without feed-forward) stays in view
+    low = min(float(np.min(to_db(plants[mc]))) for mc in names)
     for ax in axes[:n]:
-        ax.set_ylim(top - 60.0, top + 14.0)
+        ax.set_ylim(max(low, top - 90.0) - 6.0, top + 14.0)
         ax.set_xlim(max(w[0], 0.5), w[-1])
     for ax in axes[n:]:
         ax.set_visible(False)
@@ -315,7 +298,7 @@ def plot_freqresp_with_controllers(w: np.ndarray, plants: Mapping[str, np.ndarra
     for r in range(nrow):
         axes[r * ncol].set_ylabel("|G·FF| [dB]")
     legend_below(fig, [handles[c] for c in elements], [styles[c].label for c in elements], ncol=2)
-    fig.suptitle("Pilot command → $\\eta_z$ law with each feed-forward element, |G(jω)·FF(jω)|\n"
+    fig.suptitle("Pilot command → $\\eta_z$ law with each feed-forward element, |G(jω)·FF(jω)| in dB re 1 (m/s²)/rad\n"
                  "(aircraft in its loop, limits removed; dotted: elastic mode frequencies in rad/s)")
     return fig
 
@@ -415,24 +398,32 @@ def plot_loads(t: np.ndarray, loads: Mapping[str, Mapping[str, np.ndarray]], sty
     -------
     matplotlib.figure.Figure
     """
-    fig = new_figure(7.2, 6.6)
-    axes = fig.subplots(3, 2, sharex=True).T.ravel()  # column-major: forces left, moments right
+    shown = [ld for ld in LOADS if loads.get(reference, {}).get(ld) is not None]
+    forces, moments = [ld for ld in shown if ld.startswith("F")], [ld for ld in shown if ld.startswith("M")]
+    nrow = max(len(forces), len(moments), 1)
+    ncol = 2 if forces and moments else 1
+    fig = new_figure(7.2 if ncol == 2 else 5.0, 2.0 * nrow + 0.6)
+    grid = np.atleast_2d(fig.subplots(nrow, ncol, sharex=True, squeeze=False))
+    cols = [forces, moments] if ncol == 2 else [forces or moments]   # forces left, moments right
+    placed = [(grid[r, k], col[r]) for k, col in enumerate(cols) for r in range(nrow) if r < len(col)]
+    for k, col in enumerate(cols):
+        for r in range(len(col), nrow):
+            grid[r, k].set_visible(False)
+    axes = np.array([ax for ax, _ in placed])
+    bottom = [grid[len(col) - 1, k] for k, col in enumerate(cols) if col]
     handles = {}
-    for ax, load in zip(axes, LOADS):
-        ref = loads.get(reference, {}).get(load)
-        if ref is None:
-            ax.set_visible(False)
-            continue
+    for ax, load in placed:
+        ref = loads[reference][load]
         pk = float(np.max(np.abs(ref)))
         scale = pk if pk > 0 else 1.0
         series = {c: v[load] / scale for c, v in loads.items() if load in v}
         handles.update(plot_lines(ax, t, series, styles))
         ax.set_title(f"{LOAD_TEX[load]}   (SAS-only peak {pk / 1e3:.4g} {LOAD_UNIT[load]})", loc="left")
         ax.set_ylabel(f"{LOAD_TEX[load]} / peak [-]")
-    window = active_window(t, [v[ld] for v in loads.values() for ld in LOADS if ld in v])
     for ax in axes:
-        ax.set_xlim(*window)
-    for ax in axes[[2, 5]]:
+        ax.set_xlim(float(t[0]), float(t[-1]))     # the whole run: every figure shows what the metrics measured
+    for ax in bottom:
+        ax.xaxis.set_tick_params(labelbottom=True)
         ax.set_xlabel("time t [s]")
     order = [c for c in loads if c in handles]
     legend_below(fig, [handles[c] for c in order], [styles[c].label for c in order], ncol=2)
@@ -486,9 +477,9 @@ def plot_total_absorbed(t: np.ndarray, histories: Mapping[str, np.ndarray], styl
         d = np.diff(y) / np.diff(t) / 1e3
         (h,) = ax_f.plot(t, y / 1e3, color=st.color, lw=st.linewidth, zorder=st.zorder)
         ax_d.plot(tm, d, color=st.color, lw=st.linewidth * 0.8, zorder=st.zorder)
-        ax_a.plot(tm, np.abs(d), color=st.color, lw=st.linewidth * 0.8, zorder=st.zorder)
-        if c in filled:
-            ax_a.fill_between(tm, np.abs(d), color=st.color, alpha=0.18, lw=0)
+        if c in filled:   # (c) holds the two shaded areas only, so they stay visible; the legend has every total
+            ax_a.plot(tm, np.abs(d), color=st.color, lw=st.linewidth * 0.6, zorder=st.zorder)
+            ax_a.fill_between(tm, np.abs(d), color=st.color, alpha=0.35, lw=0, zorder=st.zorder - 0.5)
         handles[c] = h
     ax_f.set_ylabel(f"{LOAD_TEX[load]} [{unit}]")
     ax_f.set_title(f"(a) {LOAD_TEX[load]}(t)", loc="left")
@@ -496,10 +487,10 @@ def plot_total_absorbed(t: np.ndarray, histories: Mapping[str, np.ndarray], styl
     ax_d.set_title("(b) derivative", loc="left")
     ax_a.set_ylabel(f"|d{LOAD_TEX[load]}/dt| [{unit}/s]")
     names = " and ".join(styles[c].name for c in histories if c in filled)
-    ax_a.set_title(f"(c) absolute derivative; shaded area = total absorbed load (Eq. 27), shown for {names}",
+    ax_a.set_title(f"(c) absolute derivative of {names}; shaded area = total absorbed load (Eq. 27)",
                    loc="left")
     ax_a.set_xlabel("time t [s]")
-    ax_a.set_xlim(*active_window(t, list(histories.values())))
+    ax_a.set_xlim(float(t[0]), float(t[-1]))     # the shaded area is Eq. 27 over the whole run
     labels = []
     for c in histories:
         txt = f"{styles[c].label}: {totals[c] / 1e3:.4g} {unit}"
@@ -542,7 +533,7 @@ def plot_rigid_body(t: np.ndarray, responses: Mapping[str, Mapping[str, np.ndarr
         ax.set_ylabel(ylab)
         ax.set_title(title, loc="left")
     axes[-1].set_xlabel("time t [s]")
-    axes[-1].set_xlim(*active_window(t, [v[s] for v in responses.values() for s in ("eta_z_law", "q") if s in v]))
+    axes[-1].set_xlim(float(t[0]), float(t[-1]))
     order = [c for c in responses if c in handles]
     legend_below(fig, [handles[c] for c in order], [styles[c].label for c in order], ncol=2)
     fig.suptitle(f"{mass_case_label(mass_case)}: $\\eta_z$ law, pitch rate and pitch angle (increments on the 1 g trim)")
