@@ -164,17 +164,22 @@ def _param_text(key: str, val: Any) -> str:
     return f"{sym}={fmt_num(val)}"
 
 
-def _stage_text(d: Mapping[str, Any]) -> str:
-    typ, kind = d.get("type"), d.get("kind")
-    head = str(kind or typ)
-    bits = []
+def _design_parts(d: Mapping[str, Any], omega_prefix: str = "ω=") -> list[str]:
+    """The design numbers of a controller or stage: frequency, damping, params, Eq. 18's A, T, alpha."""
+    parts = []
     if "omega" in d:
-        bits.append(f"{fmt_num(float(d['omega']))} rad/s")
+        parts.append(f"{omega_prefix}{fmt_num(float(d['omega']))} rad/s")
     if "zeta" in d:
-        bits.append(f"ζ={fmt_num(float(d['zeta']))}")
-    bits += [_param_text(k, v) for k, v in (d.get("params") or {}).items()]
-    if typ == "shaper_params":
-        bits += [f"A={fmt_num(float(d['A']))}", f"T={fmt_num(float(d['T']))} s", f"α={fmt_num(float(d['alpha']))}"]
+        parts.append(f"ζ={fmt_num(float(d['zeta']))}")
+    parts += [_param_text(k, v) for k, v in (d.get("params") or {}).items()]
+    if d.get("type") == "shaper_params":
+        parts += [f"A={fmt_num(float(d['A']))}", f"T={fmt_num(float(d['T']))} s", f"α={fmt_num(float(d['alpha']))}"]
+    return parts
+
+
+def _stage_text(d: Mapping[str, Any]) -> str:
+    head = str(d.get("kind") or d.get("type"))
+    bits = _design_parts(d, omega_prefix="")
     return f"{head} ({', '.join(bits)})" if bits else head
 
 
@@ -227,13 +232,7 @@ def describe_controller(name: str, description: Mapping[str, Any], reference: st
             parts.append("cascade " + " × ".join(_stage_text(s) for s in stages))
     elif typ:
         parts.append(str(typ))
-    if "omega" in d:
-        parts.append(f"ω={fmt_num(float(d['omega']))} rad/s")
-    if "zeta" in d:
-        parts.append(f"ζ={fmt_num(float(d['zeta']))}")
-    parts += [_param_text(k, v) for k, v in (d.get("params") or {}).items()]
-    if typ == "shaper_params":
-        parts += [f"A={fmt_num(float(d['A']))}", f"T={fmt_num(float(d['T']))} s", f"α={fmt_num(float(d['alpha']))}"]
+    parts += _design_parts(d)
     if own:  # "Butterworth filter, ω=5.94 rad/s" rather than "Butterworth: butterworth filter, ..."
         return f"{name} {typ}" + "".join(f", {p}" for p in parts)
     return f"{name}: " + ", ".join(parts) if parts else name
