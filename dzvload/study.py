@@ -430,6 +430,14 @@ class SimulationSpec(_Model):
         None,
         description="Signals to record (plant outputs, elevator, elevator_rate, elevator_cmd, pilot, feedforward); default: all.",
     )
+    timeseries_dtype: Literal["float32", "float64"] = Field(
+        "float32",
+        description=(
+            "Precision of the signals stored in timeseries.npz (the time grid is always float64). The metrics, "
+            "tables and report are computed from the float64 simulation either way; float32 (7 significant "
+            "digits, half the size) is plenty for figures and post-processing, float64 keeps every bit."
+        ),
+    )
     engine: Literal["auto", "dense", "modal"] = Field(
         "auto",
         description=(

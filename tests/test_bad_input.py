@@ -218,5 +218,5 @@ def test_subprocess_unknown_key(tmp_path):
     r = subprocess.run([sys.executable, "-m", "dzvload.cli", "validate", str(study)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert r.stderr.strip() == (
-        "error: simulation.dt: unknown key - allowed keys: duration_s, dt_s, samples_per_period, samples_per_delay, record, engine"
+        "error: simulation.dt: unknown key - allowed keys: duration_s, dt_s, samples_per_period, samples_per_delay, record, timeseries_dtype, engine"
     )

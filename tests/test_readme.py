@@ -42,6 +42,32 @@ def test_own_aircraft_example_runs_verbatim(tmp_path, monkeypatch, capsys):
     assert {"1/DZV/Mx", "1/SAS only/q"} <= set(ts.files)
 
 
+def test_sign_conventions_as_the_readme_states(tmp_path, monkeypatch):
+    """The README's SAS sign convention on its own example model (closed-loop eigenvalues by
+    hand, no dzvload), and the sign of the CAS gains it states for the surrogate."""
+    sec = _section("Your own aircraft")
+    assert "### Sign conventions" in sec
+    monkeypatch.chdir(tmp_path)
+    exec(compile(_blocks(sec, "python")[0], "README:python", "exec"), {})
+    m = np.load(tmp_path / "my_aircraft.npz")
+    A, B, C, outs = m["A"], m["B"][:, 0], m["C"], list(m["outputs"])
+    sas = re.search(r"k_alpha: ([0-9.]+), k_q: ([0-9.]+)", sec)
+    k = float(sas.group(1)) * C[outs.index("alpha")] + float(sas.group(2)) * C[outs.index("q")]
+
+    def short_period(sign):            # elevator = sign * (k_alpha alpha + k_q q): A + B k
+        return np.linalg.eigvals((A + sign * np.outer(B, k))[:2, :2])
+
+    plain, stated, flipped = np.linalg.eigvals(A[:2, :2]), short_period(1.0), short_period(-1.0)
+    assert B[1] < 0                                      # trailing edge down pitches nose down
+    assert stated.real.max() < plain.real.max() < 0 and abs(stated).max() > abs(plain).max()
+    assert flipped.real.max() > 0
+    from dzvload.models import laws, surrogate
+
+    for mc in surrogate.build_mass_cases(surrogate.load_aircraft_config()):
+        g = laws.design_cas_gains(mc.plant, 3.0, 0.7, 1.0)
+        assert g["kp"] < 0 and g["ki"] < 0
+
+
 # ------------------------------------------------------------------ every command line of the README
 ROOT = README.parent
 

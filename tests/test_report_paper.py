@@ -57,7 +57,7 @@ def test_report_sets_the_paper_beside_the_surrogate(tmp_path, capsys):
         main(["show", str(out)])
     shown = capsys.readouterr().out
     assert exc.value.code == 0 and shown == printed.out      # run ends with what show prints
-    peak_avg = pd.read_csv(out / "peak_reduction.csv", index_col=0)["Average"]
+    peak_avg = pd.read_csv(out / "peak_total_reduction.csv", index_col=0)["Average"]
     row = next(ln for ln in shown.splitlines() if ln.startswith("Mz "))   # first table: Table A.2
     assert float(row.split()[5]) == pytest.approx(peak_avg["Mz - DZV"], abs=0.005)
     assert "  C2 (DZV): " in shown and "  C2 (DZV 2 modes): " in shown
@@ -65,7 +65,7 @@ def test_report_sets_the_paper_beside_the_surrogate(tmp_path, capsys):
     assert len(cmp) == 2 * 6 * 4 * 8
     assert set(cmp["controller"]) == {"Butterworth", "Bessel", "Notch", "DZV"}
     assert np.allclose(cmp["difference"], cmp["model"] - cmp["paper"])
-    peak = pd.read_csv(out / "peak_reduction.csv", index_col=0)
+    peak = pd.read_csv(out / "peak_total_reduction.csv", index_col=0)
     row = cmp[(cmp.table == "A.2") & (cmp.load == "Mz") & (cmp.controller == "DZV") & (cmp.mass_case == "4")].iloc[0]
     assert row.paper == 32.01 and row.model == pytest.approx(peak.loc["Mz - DZV", "4"], rel=1e-9)
     text = (out / "report.md").read_text()

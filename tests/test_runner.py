@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
@@ -169,7 +170,7 @@ def test_run_writes_files_deterministically(small, tmp_path):
     assert names == sorted(p.name for p in b.iterdir())
     assert {"metrics.csv", "peak_reduction.csv", "peak_reduction.md", "absorbed_reduction.csv", "absorbed_reduction.md",
             "timeseries.npz", "study.yaml", "study_resolved.json", "manifest.json", "timings.json", "report.md",
-            "modes.csv"} <= set(names)
+            "modes.csv", "units.json"} <= set(names)
     for n in names:
         if n != "timings.json":
             assert (a / n).read_bytes() == (b / n).read_bytes(), n
@@ -184,11 +185,18 @@ def test_output_files_content(small, tmp_path):
     write_results(res, out, rows, target, path, "", plots=False)
     # study.yaml: verbatim copy
     assert (target / "study.yaml").read_bytes() == path.read_bytes()
-    # timeseries: time plus mass_case/controller/signal keys, same arrays
+    # timeseries: time (float64) plus mass_case/controller/signal keys, the signals rounded to float32
     with np.load(target / "timeseries.npz") as z:
         np.testing.assert_array_equal(z["time"], res.time)
-        np.testing.assert_array_equal(z["7/DZV/Mx"], out.signals[("7", "DZV")]["Mx"])
+        assert z["time"].dtype == np.float64 and z["7/DZV/Mx"].dtype == np.float32
+        np.testing.assert_array_equal(z["7/DZV/Mx"], out.signals[("7", "DZV")]["Mx"].astype(np.float32))
         assert "4/none/elevator_rate" in z.files and "4/Butterworth/feedforward" in z.files
+    # units.json: every CSV of the directory described, each column with its unit
+    units = json.loads((target / "units.json").read_text())["files"]
+    assert set(units) == {p.name for p in target.glob("*.csv")}
+    assert units["modes.csv"]["columns"]["omega_rad_s"] == "rad/s"
+    assert units["peak_reduction.csv"]["table"] == "A.2" and units["peak_reduction.csv"]["columns"]["Average"] == "%"
+    assert "'peak_reduction' of metrics.csv" in units["peak_reduction.csv"]["holds"]
     # metrics.csv: tidy columns, round trip at 10 significant digits
     df = read_metrics_csv(target / "metrics.csv")
     assert list(df.columns) == ["mass_case", "controller", "signal", "metric", "value", "unit"]
@@ -369,3 +377,26 @@ def test_a_study_without_an_actuator_says_which_it_uses(tmp_path):
     study["actuator"] = {"elevator": {"rate_limit_deg_s": 30.0}}
     res, _ = runner.load_and_resolve(_write(tmp_path, study))
     assert not [w for w in res.warnings if w.startswith("actuator:")]
+
+
+def test_timeseries_float64_and_total_peak_table(tmp_path):
+    """``timeseries_dtype: float64`` stores the simulation's bits; ``peak: total`` names Table A.2 after its metric."""
+    from dzvload.report.results import write_results
+
+    study = copy.deepcopy(STUDY)
+    study["simulation"]["timeseries_dtype"] = "float64"
+    study.setdefault("metrics", {})["peak"] = "total"
+    path = _write(tmp_path, study)
+    res, _ = runner.load_and_resolve(path)
+    out, rows = runner.run(res)
+    target = tmp_path / "r"
+    write_results(res, out, rows, target, path, "", plots=False)
+    with np.load(target / "timeseries.npz") as z:
+        np.testing.assert_array_equal(z["7/DZV/Mx"], out.signals[("7", "DZV")]["Mx"])
+    assert not (target / "peak_reduction.csv").exists()
+    import pandas as pd
+
+    tab = pd.read_csv(target / "peak_total_reduction.csv", index_col=0)
+    want = _value(rows, "4", "DZV", "Fx", "peak_total_reduction")
+    assert tab.loc["Fx - DZV", "4"] == pytest.approx(want, rel=1e-9)
+    assert json.loads((target / "units.json").read_text())["files"]["peak_total_reduction.csv"]["table"] == "A.2"

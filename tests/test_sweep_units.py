@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -359,6 +360,37 @@ def test_summary_quantiles_and_worst_case():
     # the reduction falls off on both sides of the nominal frequency
     med = b.set_index("x")["median"]
     assert med.iloc[2] > med.iloc[0] and med.iloc[2] > med.iloc[-1]
+
+
+def test_robustness_figure_draws_the_study_colours_and_labels_in_words(tmp_path, monkeypatch):
+    """The robustness figure colours each controller as every run figure does and labels its axes in words."""
+    import matplotlib.figure
+
+    from dzvload.report.styles import KIND_COLOURS, study_styles
+    from dzvload.study import load_study
+
+    st, _ = load_study(Path(__file__).resolve().parents[1] / "studies" / "nacre_bwb_robustness.yaml")
+    labels = [c.label for c in st.controllers]
+    _, styles = study_styles(st.model_dump(mode="json"), labels)
+    assert styles["DZV"].color == KIND_COLOURS["dzv"] and styles["Bessel"].color == KIND_COLOURS["bessel"]
+    rows = [{"point": pt, "mass_case": "1", "controller": c, "signal": "Mx", "metric": "peak_total_reduction",
+             "value": 10.0 + pt + i, "unit": "%", "plant.modes[0].omega_scale": 0.95 + 0.01 * pt}
+            for pt in range(10) for i, c in enumerate(("Bessel", "DZV"))]
+    seen = {}
+
+    def capture(fig, path, **kw):
+        seen["fig"] = fig
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", capture)
+    robust.plot_vs_parameter(robust.reductions(pd.DataFrame(rows)), "plant.modes[0].omega_scale", "Mx",
+                             "peak_total_reduction", tmp_path / "f.png", styles=styles)
+    ax = seen["fig"].axes[0]
+    legend = {t.get_text(): h.get_color() for t, h in zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles)}
+    assert legend == {styles["Bessel"].label: KIND_COLOURS["bessel"], styles["DZV"].label: KIND_COLOURS["dzv"]}
+    assert ax.get_xlabel() == "frequency error of modes[0] [%]"
+    assert ax.get_ylabel() == "reduction of the peak total load [%]"
+    assert "peak_total_reduction" not in ax.get_title()
+    assert robust.axis_label("actuator.elevator.tau_s")[0] == "actuator.elevator.tau_s [s]"
 
 
 def test_shipped_robustness_study_plans_its_lhs_design():

@@ -96,7 +96,10 @@ def sweep_command(
     for line in unstable_lines(df, robust):
         echo(line)
     if report:
-        written = robust.write_report(df, Path(output) / "robustness")
+        from dzvload.report.styles import study_styles
+
+        _, styles = study_styles(st.model_dump(mode="json"), [c.label for c in st.controllers])
+        written = robust.write_report(df, Path(output) / "robustness", styles=styles)
         echo(f"robustness report: {written['summary_md']} ({sum(k.startswith('plot:') for k in written)} plots)")
     return 0
 

@@ -1,7 +1,8 @@
 """Default SAS/CAS loop gains and their linear closed loops (for design checks).
 
-Laws (elevator positive trailing edge down, i.e. nose down; all gains positive for a
-conventional aircraft in this sign convention):
+Laws (elevator positive trailing edge down, i.e. nose down; for a conventional aircraft,
+whose elevator moment derivative M_delta is negative in this convention, the stabilising SAS
+gains are positive and the CAS gains that track a nose-up command are negative):
 
 * SAS (Section 3, Fig. 3b: alpha feedback, plus pitch-rate damping)::
 

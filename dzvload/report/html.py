@@ -17,6 +17,8 @@ import json
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from dzvload.report.tables import peak_metric as peak_metric_of
+
 LOADS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 _LOAD_HTML = {"Fx": "F<sub>x</sub>", "Fy": "F<sub>y</sub>", "Fz": "F<sub>z</sub>",
               "Mx": "M<sub>x</sub>", "My": "M<sub>y</sub>", "Mz": "M<sub>z</sub>"}
@@ -480,15 +482,16 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
         out.append(f'<p class="note">Controllers: {legend}. '
                    f"Mass cases: {', '.join(_e(m) for m in mass_cases)}.</p>")
         met = study.get("metrics") if isinstance(study.get("metrics"), dict) else {}
-        peak_metric = "peak_total_reduction" if met.get("peak") == "total" else "peak_reduction"
+        peak_metric = peak_metric_of(met.get("peak"))
         out.append(verdict_html(df, mass_cases, controllers, colors, peak_metric))
 
     # tables
     out.append('<h2 id="tables">Reduction tables (the paper\'s Tables A.2 and A.3)</h2>')
     peak_caption = "Table A.2 equivalent: reduction of the peak load, Eq. 26 [%]"
-    if isinstance(study.get("metrics"), dict) and study["metrics"].get("peak") == "total":
+    basis = study["metrics"].get("peak") if isinstance(study.get("metrics"), dict) else None
+    if basis == "total":
         peak_caption = "Table A.2 equivalent: reduction of the peak total load (static 1 g load added), Eq. 26 [%]"
-    for fname, caption in (("peak_reduction.csv", peak_caption),
+    for fname, caption in ((f"{peak_metric_of(basis)}.csv", peak_caption),
                            ("absorbed_reduction.csv", "Table A.3 equivalent: reduction of the total absorbed load, "
                                                       "Eq. 27 [%]")):
         path = root / fname

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -61,10 +61,8 @@ from dzvload.report.reading import Results, load_results
 from dzvload.report.styles import (
     KIND_COLOURS,
     LOADS,
-    REFERENCE,
-    controller_styles,
-    describe_controller,
     mass_case_label,
+    study_styles,
 )
 
 #: Figure names and one-line captions, in drawing order.
@@ -104,13 +102,7 @@ class _Context:
 
     def __init__(self, results: Results, mass_cases: Sequence[str] | None, resolved: Any = None):
         self.results = results
-        self.reference = _reference_label(results)
-        info = results.resolved.get("controllers") if isinstance(results.resolved, dict) else None
-        descriptions, labels = _controller_descriptions(info, results.controllers, self.reference)
-        report = results.resolved.get("report") if isinstance(results.resolved, dict) else None
-        roles = report.get("roles") if isinstance(report, dict) else None
-        self.styles = controller_styles(results.controllers, descriptions, labels,
-                                        roles if isinstance(roles, dict) else None)
+        self.reference, self.styles = study_styles(results.resolved, results.controllers)
         self.mass_cases = _choose_mass_cases(results.mass_cases, mass_cases)
         self._resolved: Any = resolved
         self._resolve_error: str | None = None
@@ -140,35 +132,6 @@ class _Context:
         if self._resolve_error is not None:
             raise FigureUnavailable(self._resolve_error)
         return self._resolved
-
-
-def _reference_label(results: Results) -> str:
-    ctrls = results.resolved.get("controllers") if isinstance(results.resolved, dict) else None
-    for c in ctrls if isinstance(ctrls, list) else []:
-        if isinstance(c, dict) and c.get("type") == "none" and str(c.get("label")) in results.controllers:
-            return str(c["label"])
-    if REFERENCE in results.controllers:
-        return REFERENCE
-    return results.controllers[0] if results.controllers else REFERENCE
-
-
-def _controller_descriptions(info: Any, names: Sequence[str], reference: str):
-    """``({name: description}, {name: legend label})`` from study_resolved.json's controllers."""
-    descriptions: dict[str, Mapping] = {}
-    labels: dict[str, str] = {}
-    items: list = []
-    if isinstance(info, list):
-        items = [c for c in info if isinstance(c, dict)]
-    elif isinstance(info, dict):
-        items = [{"label": k, **v} if isinstance(v, dict) else {"label": k} for k, v in info.items()]
-    for c in items:
-        name = str(c.get("label", c.get("name", "")))
-        if name:
-            descriptions[name] = c
-            labels[name] = describe_controller(name, c, reference)
-    for name in names:
-        labels.setdefault(name, "SAS only (no feed-forward)" if name == reference else name)
-    return descriptions, labels
 
 
 def _choose_mass_cases(available: Sequence[str], wanted: Sequence[str] | None) -> list[str]:
@@ -254,8 +217,9 @@ def _build_rigid_body(ctx: _Context):
 
 def _peak_metric(results: Results) -> str:
     met = results.resolved.get("metrics") if isinstance(results.resolved, dict) else None
-    total = isinstance(met, dict) and met.get("peak") == "total"
-    return "peak_total_reduction" if total else "peak_reduction"
+    from dzvload.report.tables import peak_metric
+
+    return peak_metric(met.get("peak") if isinstance(met, dict) else "incremental")
 
 
 def reduction_table(results: Results, reference: str) -> dict[str, dict[str, dict[str, list[float]]]]:

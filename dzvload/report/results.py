@@ -6,17 +6,23 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
+import numpy as np
+
 from dzvload.digests import sha256_bytes, sha256_file
 from dzvload.outputs import commit
 from dzvload.report import manifest as man
 from dzvload.report import tables
 from dzvload.report.writer import dump_json, write_npz
 
-#: Files written by :func:`write_results` (before figures), in writing order.
-DATA_FILES = (
-    "metrics.csv", "peak_reduction.csv", "peak_reduction.md", "absorbed_reduction.csv", "absorbed_reduction.md",
-    "modes.csv", "timeseries.npz", "study.yaml", "study_resolved.json", "report.md",
-)
+
+def data_files(peak_metric: str) -> tuple[str, ...]:
+    """Files written by :func:`write_results` (before figures), in writing order.
+
+    The Table A.2 files are named after their metric (:func:`dzvload.report.tables.peak_metric`).
+    """
+    return ("metrics.csv", f"{peak_metric}.csv", f"{peak_metric}.md", "absorbed_reduction.csv",
+            "absorbed_reduction.md", "modes.csv", "units.json", "timeseries.npz", "study.yaml",
+            "study_resolved.json", "report.md")
 
 
 def _roles(res) -> dict[str, list[str]]:
@@ -184,7 +190,7 @@ def write_results(
     mc_ids = [mc.id for mc in res.mass_cases]
     ref = res.reference
     ffs = [c.label for c in res.controllers if c.label != ref]
-    peak_metric = "peak_total_reduction" if st.metrics.peak == "total" else "peak_reduction"
+    peak_metric = tables.peak_metric(st.metrics.peak)
     peak_tab = tables.reduction_table(df, peak_metric, st.metrics.loads, mc_ids, ffs)
     abs_tab = tables.reduction_table(df, "absorbed_reduction", st.metrics.loads, mc_ids, ffs)
     basis = "total loads (static 1 g loads added)" if st.metrics.peak == "total" else "incremental loads"
@@ -221,7 +227,7 @@ def write_results(
         t0 = time.perf_counter()
         tables.write_metrics_csv(df, tmp / "metrics.csv")
         tables.write_reduction_table(
-            peak_tab, tmp / "peak_reduction.csv", tmp / "peak_reduction.md",
+            peak_tab, tmp / f"{peak_metric}.csv", tmp / f"{peak_metric}.md",
             "Peak reduction [%] (Eq. 26, Table A.2 layout)", f"Peaks of the {basis}; reference `{ref}`.",
         )
         tables.write_reduction_table(
@@ -229,17 +235,19 @@ def write_results(
             "Total absorbed reduction [%] (Eq. 27 and Eq. 26, Table A.3 layout)", f"Reference `{ref}`.",
         )
         (tmp / "modes.csv").write_text(_modes_csv(res), encoding="utf-8")
+        dump_json(tmp / "units.json", tables.units_sidecar(peak_metric, bool(len(comparison))))
         arrays = {"time": out.time}
+        dtype = np.dtype(st.simulation.timeseries_dtype)
         for mc in res.mass_cases:
             for c in res.controllers:
                 sig = out.signals[(mc.id, c.label)]
                 for s in res.record:
-                    arrays[f"{mc.id}/{c.label}/{s}"] = sig[s]
+                    arrays[f"{mc.id}/{c.label}/{s}"] = np.asarray(sig[s]).astype(dtype, copy=False)
         write_npz(tmp / "timeseries.npz", arrays)
         (tmp / "study.yaml").write_bytes(study_bytes)
         dump_json(tmp / "study_resolved.json", resolved_json)
         (tmp / "report.md").write_text(report_md, encoding="utf-8")
-        names = list(DATA_FILES)
+        names = list(data_files(peak_metric))
         if len(comparison):
             comparison.to_csv(tmp / "paper_comparison.csv", index=False, float_format=tables.FLOAT_FORMAT,
                               na_rep="nan", lineterminator="\n")

@@ -236,3 +236,37 @@ def describe_controller(name: str, description: Mapping[str, Any], reference: st
     if own:  # "Butterworth filter, ω=5.94 rad/s" rather than "Butterworth: butterworth filter, ..."
         return f"{name} {typ}" + "".join(f", {p}" for p in parts)
     return f"{name}: " + ", ".join(parts) if parts else name
+
+
+def study_styles(study: Any, controllers: Sequence[str]) -> tuple[str, dict[str, Style]]:
+    """The reference label and the styles of a study's controllers, as every figure draws them.
+
+    Parameters
+    ----------
+    study : mapping
+        The study in its JSON form (``study_resolved.json``, or a study model's
+        ``model_dump(mode="json")``); its ``controllers`` and ``report.roles`` are read.
+    controllers : sequence of str
+        The controller labels to style, in study order.
+    """
+    study = study if isinstance(study, Mapping) else {}
+    info = study.get("controllers")
+    items: list = []
+    if isinstance(info, list):
+        items = [c for c in info if isinstance(c, Mapping)]
+    elif isinstance(info, Mapping):
+        items = [{"label": k, **v} if isinstance(v, Mapping) else {"label": k} for k, v in info.items()]
+    reference = next((str(c["label"]) for c in items if c.get("type") == "none" and str(c.get("label")) in controllers),
+                     REFERENCE if REFERENCE in controllers or not controllers else controllers[0])
+    descriptions: dict[str, Mapping] = {}
+    labels: dict[str, str] = {}
+    for c in items:
+        name = str(c.get("label", c.get("name", "")))
+        if name:
+            descriptions[name] = c
+            labels[name] = describe_controller(name, c, reference)
+    for name in controllers:
+        labels.setdefault(name, "SAS only (no feed-forward)" if name == reference else name)
+    report = study.get("report")
+    roles = report.get("roles") if isinstance(report, Mapping) else None
+    return reference, controller_styles(controllers, descriptions, labels, roles if isinstance(roles, Mapping) else None)

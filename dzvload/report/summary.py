@@ -1,6 +1,7 @@
 """A results directory in a few terminal lines: the averages of Tables A.2/A.3 and the claims.
 
-Read from ``peak_reduction.csv``, ``absorbed_reduction.csv`` and ``report.md`` only (no
+Read from the Table A.2 CSV (``peak_reduction.csv`` or ``peak_total_reduction.csv``),
+``absorbed_reduction.csv`` and ``report.md`` only (no
 timeseries), so it is instant on any results directory; ``dzvload show`` prints it and
 ``dzvload run`` prints it at the end.
 """
@@ -17,14 +18,16 @@ def averages_table(results_dir: Path) -> str:
     import pandas as pd
     from tabulate import tabulate
 
-    tabs = {}
-    for name in ("peak_reduction.csv", "absorbed_reduction.csv"):
-        path = results_dir / name
-        if not path.is_file():
+    from dzvload.report.tables import peak_table_csv
+
+    tabs = []
+    for name, path in (("peak_reduction.csv or peak_total_reduction.csv", peak_table_csv(results_dir)),
+                       ("absorbed_reduction.csv", results_dir / "absorbed_reduction.csv")):
+        if path is None or not path.is_file():
             raise InputError("RESULTS_DIR", str(results_dir), "", message=f"RESULTS_DIR: {str(results_dir)!r} - a "
                              f"dzvload run results directory (it has no {name})")
-        tabs[name] = pd.read_csv(path, index_col=0)["Average"]
-    peak, absorbed = tabs["peak_reduction.csv"], tabs["absorbed_reduction.csv"]
+        tabs.append(pd.read_csv(path, index_col=0)["Average"])
+    peak, absorbed = tabs
     loads = list(dict.fromkeys(i.split(" - ", 1)[0] for i in peak.index))
     ctrls = list(dict.fromkeys(i.split(" - ", 1)[1] for i in peak.index))
     rows = [[ld] + [peak.get(f"{ld} - {c}", float("nan")) for c in ctrls]

@@ -5,10 +5,16 @@ columns :data:`METRICS_COLUMNS`, in the study's order (mass cases, then ``averag
 controllers; signals; metrics), floats written with ``%.10g``. Other tools read it
 (``dzvload compare``, ``--baseline``, the plots): the format is a contract.
 
-``peak_reduction.csv``/``.md`` and ``absorbed_reduction.csv``/``.md`` have the layout of
-Tables A.2/A.3: one row per ``"<load> - <controller>"`` (load-major, controllers in study
-order, the reference left out), one column per mass case and ``Average`` (the
-arithmetic mean of the per-case reductions, as in the paper).
+The Table A.2 and A.3 files have the layout of the paper's tables: one row per
+``"<load> - <controller>"`` (load-major, controllers in study order, the reference left
+out), one column per mass case and ``Average`` (the arithmetic mean of the per-case
+reductions, as in the paper). Each file is named after the metric it holds, as
+``metrics.csv`` names it: Table A.2 is ``peak_reduction.csv`` (incremental loads) or
+``peak_total_reduction.csv`` (static 1 g loads added, ``metrics.peak: total``), Table A.3
+``absorbed_reduction.csv``; each with a ``.md`` twin.
+
+``units.json`` describes every CSV of a results directory: what it holds, the equation and
+table it follows, and the unit of each column (:func:`units_sidecar`).
 """
 
 from __future__ import annotations
@@ -19,6 +25,73 @@ from typing import Iterable, Mapping, Sequence
 METRICS_COLUMNS = ["mass_case", "controller", "signal", "metric", "value", "unit"]
 FLOAT_FORMAT = "%.10g"
 AVERAGE = "average"
+
+
+def peak_metric(basis: str) -> str:
+    """The Table A.2 metric of a study's ``metrics.peak`` basis (``incremental`` or ``total``).
+
+    Its table files carry the same name (``<metric>.csv``/``.md``), so a table and the
+    ``metrics.csv`` rows it comes from agree.
+    """
+    return "peak_total_reduction" if basis == "total" else "peak_reduction"
+
+
+#: The two Table A.2 metrics; a results directory holds the table of one of them.
+PEAK_TABLE_METRICS = ("peak_reduction", "peak_total_reduction")
+
+
+def peak_table_csv(results_dir: Path) -> Path | None:
+    """The Table A.2 CSV of a results directory (either basis), or None when it has none."""
+    for metric in PEAK_TABLE_METRICS:
+        path = Path(results_dir) / f"{metric}.csv"
+        if path.is_file():
+            return path
+    return None
+
+
+def units_sidecar(peak: str, has_paper: bool) -> dict:
+    """``units.json``: for each CSV of a results directory, what it holds and each column's unit.
+
+    Parameters
+    ----------
+    peak : str
+        The Table A.2 metric (:func:`peak_metric`).
+    has_paper : bool
+        Whether ``paper_comparison.csv`` is written.
+    """
+    table_cols = {"load - controller": "-", "<mass case>": "%", "Average": "%"}
+    peak_what = ("peak total load (static 1 g load added)" if peak == "peak_total_reduction"
+                 else "peak incremental load (from the 1 g trim)")
+    out = {
+        "note": "units of the CSV columns; '-' is dimensionless or a label",
+        "files": {
+            "metrics.csv": {
+                "holds": "tidy metrics: one row per mass case (or 'average'), controller, signal and metric",
+                "columns": {"mass_case": "-", "controller": "-", "signal": "-", "metric": "-",
+                            "value": "the row's unit column", "unit": "-"},
+            },
+            f"{peak}.csv": {
+                "holds": f"reduction of the {peak_what} against the reference controller, metric {peak!r} of metrics.csv",
+                "equation": "Eq. 26", "table": "A.2", "columns": table_cols,
+            },
+            "absorbed_reduction.csv": {
+                "holds": "reduction of the total absorbed load (Eq. 27) against the reference controller, "
+                         "metric 'absorbed_reduction' of metrics.csv",
+                "equation": "Eq. 26 of Eq. 27", "table": "A.3", "columns": table_cols,
+            },
+            "modes.csv": {
+                "holds": "lightly damped closed-loop modes per mass case",
+                "columns": {"mass_case": "-", "mode": "-", "omega_rad_s": "rad/s", "zeta": "-", "frequency_hz": "Hz"},
+            },
+        },
+    }
+    if has_paper:
+        out["files"]["paper_comparison.csv"] = {
+            "holds": "the paper's printed Tables A.2/A.3 beside this model's values; difference = model - paper",
+            "columns": {"table": "-", "load": "-", "controller": "-", "mass_case": "-", "paper": "%", "model": "%",
+                        "difference": "percentage points"},
+        }
+    return out
 
 
 def metrics_frame(rows: Iterable[Mapping]):

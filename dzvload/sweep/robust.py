@@ -16,12 +16,15 @@ swept parameter, the reduction against the parameter value (binned medians and p
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from dzvload.errors import InputError
+
+if TYPE_CHECKING:
+    from dzvload.report.styles import Style
 
 #: Quantiles of the distribution reported by :func:`summary`.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
@@ -35,6 +38,18 @@ def param_columns(df: pd.DataFrame) -> list[str]:
 
 #: Per-case reduction metrics of the runner (Eq. 26 against the reference of the same point).
 REDUCTION_METRICS = ("peak_reduction", "peak_total_reduction", "absorbed_reduction")
+
+
+#: The reduction metrics in words, for axis labels and titles.
+METRIC_WORDS = {
+    "peak_reduction": "peak incremental load",
+    "peak_total_reduction": "peak total load (static 1 g load added)",
+    "absorbed_reduction": "total absorbed load (Eq. 27)",
+}
+
+
+#: Units of a swept path from the ending of its last name (the schema's unit suffixes).
+_SUFFIX_UNITS = (("_deg_s", "deg/s"), ("_rad_s", "rad/s"), ("_deg", "deg"), ("_s", "s"), ("_hz", "Hz"), ("_pa", "Pa"))
 
 
 def reductions(df: pd.DataFrame, metrics: Iterable[str] | None = None) -> pd.DataFrame:
@@ -111,7 +126,8 @@ def axis_label(path: str) -> tuple[str, float, float]:
     if path.endswith(".zeta_scale"):
         mode = path[len("plant.") : -len(".zeta_scale")]
         return f"damping error of {mode} [%]", 100.0, -1.0
-    return path, 1.0, 0.0
+    unit = next((u for suffix, u in _SUFFIX_UNITS if path.lower().endswith(suffix)), "-")
+    return f"{path} [{unit}]", 1.0, 0.0
 
 
 def binned(red: pd.DataFrame, path: str, bins: int = 10) -> pd.DataFrame:
@@ -155,7 +171,8 @@ def binned(red: pd.DataFrame, path: str, bins: int = 10) -> pd.DataFrame:
     return out
 
 
-def plot_vs_parameter(red: pd.DataFrame, path: str, signal: str, metric: str, out: str | Path, bins: int = 10) -> Path:
+def plot_vs_parameter(red: pd.DataFrame, path: str, signal: str, metric: str, out: str | Path, bins: int = 10,
+                      styles: Mapping[str, "Style"] | None = None) -> Path:
     """Plot the reduction of one load and metric against a swept parameter, per controller.
 
     Dots are the individual cases (all mass cases and points), lines the binned median with
@@ -173,6 +190,10 @@ def plot_vs_parameter(red: pd.DataFrame, path: str, signal: str, metric: str, ou
         PNG file to write.
     bins : int
         Bins of :func:`binned`.
+    styles : mapping, optional
+        ``{controller: Style}`` of the study (:func:`dzvload.report.styles.study_styles`): the
+        colours, legend labels and order of the run's figures; without it the controllers are
+        drawn in name order with matplotlib's default colours.
 
     Returns
     -------
@@ -189,28 +210,34 @@ def plot_vs_parameter(red: pd.DataFrame, path: str, signal: str, metric: str, ou
     if sel.empty:
         raise InputError("--signal", f"{signal}/{metric}", "a load and metric present in the results")
     b = binned(sel, path, bins)
+    present = list(dict.fromkeys(sel["controller"]))
+    order = [c for c in styles if c in present] + sorted(c for c in present if c not in styles) if styles else sorted(present)
+    words = METRIC_WORDS.get(metric, metric)
     fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=110)
-    for i, (c, g) in enumerate(sel.groupby("controller", sort=True)):
-        color = f"C{i % 10}"
+    for i, c in enumerate(order):
+        g = sel[sel["controller"] == c]
+        st = (styles or {}).get(c)
+        color = st.color if st is not None else f"C{i % 10}"
         ax.plot((g[path] + off) * k, g["reduction"], ".", ms=3, alpha=0.35, color=color)
         bb = b[b["controller"] == c]
-        ax.plot(bb["x"], bb["median"], "-", color=color, label=str(c))
+        ax.plot(bb["x"], bb["median"], "-", color=color, label=st.label if st is not None else str(c))
         ax.fill_between(bb["x"], bb["q25"], bb["q75"], color=color, alpha=0.15, lw=0)
         ax.plot(bb["x"], bb["worst"], "--", color=color, lw=0.8)
     ax.set_xlabel(label)
-    ax.set_ylabel(f"{metric} reduction of {signal} [%] (Eq. 26)")
+    ax.set_ylabel(f"reduction of the {words.split(' (')[0]} [%]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
-    ax.set_title(f"{signal} {metric}: median, IQR, worst (dashed)", fontsize=9)
-    fig.tight_layout()
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14), frameon=False)
+    ax.set_title(f"{signal}: reduction of the {words} (Eq. 26)\n"
+                 "dots: cases; line: median; band: inter-quartile range; dashed: worst case", fontsize=8)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, metadata={"Software": None})
+    fig.savefig(out, metadata={"Software": None}, bbox_inches="tight")
     plt.close(fig)
     return out
 
 
-def write_report(df: pd.DataFrame, out_dir: str | Path, metrics: Sequence[str] | None = None, signals: Sequence[str] | None = None) -> dict[str, Path]:
+def write_report(df: pd.DataFrame, out_dir: str | Path, metrics: Sequence[str] | None = None, signals: Sequence[str] | None = None,
+                 styles: Mapping[str, "Style"] | None = None) -> dict[str, Path]:
     """Write the robustness report: summary CSV and Markdown, binned CSV and plots.
 
     Parameters
@@ -223,6 +250,8 @@ def write_report(df: pd.DataFrame, out_dir: str | Path, metrics: Sequence[str] |
         Reduction metrics to report (default: :data:`REDUCTION_METRICS`).
     signals : sequence of str, optional
         Loads to plot (default: every signal).
+    styles : mapping, optional
+        The study's controller styles (see :func:`plot_vs_parameter`).
 
     Returns
     -------
@@ -259,5 +288,5 @@ def write_report(df: pd.DataFrame, out_dir: str | Path, metrics: Sequence[str] |
                 if signals is None or s in signals:
                     safe = "".join(ch if ch.isalnum() else "_" for ch in path).strip("_")
                     f = out / f"reduction_{s}_{m}_vs_{safe}.png"
-                    written[f"plot:{s}:{m}:{path}"] = plot_vs_parameter(red, path, s, m, f)
+                    written[f"plot:{s}:{m}:{path}"] = plot_vs_parameter(red, path, s, m, f, styles=styles)
     return written
