@@ -14,7 +14,8 @@ The centre-body box's EI_out is not tuned here; it sets the third peak (about 23
 centre-body bending), which at x2.57 of the initial estimate was larger than the first peak (unlike
 Fig. 7); the file has x1.54, where the two dominant closed-loop peaks are the targets.
 
-Each iteration rebuilds mass case 4 (full model, 32-state modal ROM), designs its SAS
+Each iteration rebuilds mass case 4 (full model and the shipped reduced plant: REDUCE_STATES states
+by balanced singular perturbation, as `dzvload model build --reduce 40 --sas` writes it), designs its SAS
 (dzvload.models.laws.design_sas_gains_full) and finds the closed loop's peaks, each tracked in its own
 window ([3, 9] and [9, 18] rad/s, the highest local maximum inside). Newton on (mass, log stiffness),
 finite-difference Jacobian, steps limited. At the end the open-loop peaks, the aeroelastic poles and
@@ -39,6 +40,7 @@ from dzvload.models.laws import design_sas_gains_full, sas_closed_loop
 from dzvload.models.statespace import response_peaks
 
 TARGET = np.array([5.94, 12.58])
+REDUCE_STATES, REDUCE_METHOD = 40, "spa"     # the shipped plants (dzvload/data/aircraft/bwb_fem)
 WINDOWS = ((3.0, 9.0), (9.0, 18.0))
 BOX = ((900.0, 16.0), (150.0, 4.0))          # outer-wing box structure [kg/m] and chord [m], root / tip
 
@@ -58,7 +60,7 @@ def configured(raw: dict, nsm: float, ei_scale: float) -> dict:
 def analyse(raw: dict, case: int = 4) -> dict:
     """Mass case ``case``: the study's plant, its SAS and the closed loop's eta_z-law peaks."""
     cfg = config.parse(raw)
-    m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0], 32, "modal")
+    m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0], REDUCE_STATES, REDUCE_METHOD)
     plant = m.reduced.model
     gains = design_sas_gains_full(plant)
     loop = sas_closed_loop(plant, gains)
@@ -116,7 +118,7 @@ def main(argv=None) -> int:
     print("aeroelastic poles (omega, zeta) up to 30 rad/s:",
           sorted((round(abs(p), 3), round(-p.real / abs(p), 3)) for p in np.linalg.eigvals(m.full.A)
                  if p.imag > 0.5 and abs(p) < 30))
-    print("open-loop eta_z-law peaks (omega, |G|):", [(round(a, 3), round(b, 1)) for a, b in an["open_peaks"]])
+    print("open-loop eta_z-law peaks of the full model (omega, |G|):", [(round(a, 3), round(b, 1)) for a, b in an["open_peaks"]])
     print("closed-loop eta_z-law peaks (omega, |G|):", [(round(a, 3), round(b, 1)) for a, b in an["peaks"]])
     top = sorted(p[0] for p in sorted(an["peaks"], key=lambda p: -p[1])[:2])
     print("two dominant closed-loop peaks:", np.round(top, 4),

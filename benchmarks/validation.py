@@ -1,6 +1,6 @@
 """Regenerate docs/validation.md: flutter of public benchmark wings and the built-in aircraft's self-check.
 
-    python benchmarks/validation.py            # writes docs/validation.md (about a minute)
+    python benchmarks/validation.py            # writes docs/validation.md (about ten minutes)
 
 Each case is solved on its tabulated GAFs by the k-method and the p-k method
 (dzvload.aero.flutter), and on state spaces of rational fits of those GAFs (Eq. 10-12), against
@@ -10,13 +10,14 @@ as `dzvload model build` checks it (dzvload.aero.verify).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+#: States of the shipped plants (`dzvload model build --reduce 40 --sas`).
+REDUCE_STATES = 40
 sys.path.insert(0, str(ROOT / "tests"))   # the Goland wing's beam model lives beside the tests
 
 from goland import dlm_gafs, goland_wing, strip_gafs  # noqa: E402
@@ -68,52 +69,48 @@ def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds):
     return [(label, source, v, w, v / v_pub - 1.0, w / w_pub - 1.0) for label, v, w in rows]
 
 
-def bwb_rows():
-    from dzvload.aero import config as cfgmod
-    from dzvload.aero.aircraft import build_aircraft
-    from dzvload.aero.pipeline import build_case
-    from dzvload.aero.verify import flutter_comparison, response_comparison
-
-    cfg = cfgmod.load()
-    ac = build_aircraft(cfg)
-    out = []
-    for case in cfg.mass_cases:
-        m = build_case(ac, case)
-        resp = response_comparison(ac, m)
-        worst = max(resp, key=resp.get)
-        wide = flutter_comparison(ac, m, speeds=np.linspace(100.0, 700.0, 61))
-        pk, ss = wide.first("pk"), wide.first("state_space")
-        out.append((case.number, resp[worst], worst, resp["Mx"], pk, ss, wide.k_method))
-    return ac, out
-
-
-def roger_rows(mass_case: int = 4):
-    """The same check on Roger fits with 8 lags: the full model, and reduced by balanced SPA of
-    every state but the flight mechanics (the lag states reduced with the elastic ones)."""
+def bwb_rows(rfa_update: dict | None = None, reduce_states: int | None = None):
+    """Every mass case of the packaged aircraft (its fit replaced by ``rfa_update``) as
+    ``dzvload model build`` checks it: the full state space's response and flutter against the
+    GAFs, and with ``reduce_states`` the response of the reduced model it writes."""
     import time
 
     from dzvload.aero import config as cfgmod
     from dzvload.aero.aircraft import build_aircraft
-    from dzvload.aero.pipeline import build_case, select_cases
-    from dzvload.aero.reduce import reduce_keep
-    from dzvload.aero.verify import response_comparison
+    from dzvload.aero.pipeline import build_case
+    from dzvload.aero.verify import flutter_comparison, response_comparison
     from dzvload.blas import single_thread
 
     cfg = cfgmod.load()
-    cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": 8})})
+    if rfa_update:
+        cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update=rfa_update)})
     ac = build_aircraft(cfg)
     out = []
     with single_thread():
-        m = build_case(ac, select_cases(cfg, mass_case)[0])
-        resp = response_comparison(ac, m)
-        out.append(("full", m.full.n_states, resp, m.timings["rfa"]))
-        keep = [s for s in m.full.states if not s.startswith(("xi", "lag"))]
-        for n in (32, 40):
+        for case in cfg.mass_cases:
             t0 = time.perf_counter()
-            red = reduce_keep(m.full, keep, n, "spa", (0.1, 30.0))
+            m = build_case(ac, case, reduce_states)
             dt = time.perf_counter() - t0
-            out.append((f"balanced SPA to {n} states", n, response_comparison(ac, dataclasses.replace(m, full=red.model)), dt))
-    return out
+            resp = response_comparison(ac, m)
+            red = response_comparison(ac, m, reduced=True) if reduce_states else None
+            wide = flutter_comparison(ac, m, speeds=np.linspace(100.0, 700.0, 61))
+            pk, ss = wide.first("pk"), wide.first("state_space")
+            out.append({"case": case.number, "resp": resp, "red": red, "pk": pk, "ss": ss, "km": wide.k_method,
+                        "states": m.full.n_states, "time": dt,
+                        "written": None if m.reduced is None else m.reduced.model.n_states})
+    return ac, out
+
+
+def _worst(resp: dict) -> str:
+    w = max(resp, key=resp.get)
+    return f"{resp[w]:.1%} ({w})"
+
+
+def _flutter_cells(r: dict) -> str:
+    pk, ss, km = r["pk"], r["ss"], r["km"]
+    diff = "-" if pk is None or ss is None else f"{ss.speed / pk.speed - 1.0:+.1%}"
+    return (f"{'-' if pk is None else f'{pk.speed:.0f}'} | {'-' if ss is None else f'{ss.speed:.0f}'} | {diff} | "
+            f"{'-' if km is None else f'{km.speed:.0f}'}")
 
 
 def main() -> None:
@@ -122,8 +119,8 @@ def main() -> None:
                         (137.0, 70.7), *goland_gafs("strip"), 1.225, speeds)
     table += flutter_row("Goland, doublet lattice 6 x 16", "SHARPy linear UVLM regression test: 166 m/s at rho 1.02",
                          (166.0, 70.0), *goland_gafs("dlm"), 1.02, speeds)
-    ac, bwb = bwb_rows()
-    roger = roger_rows()
+    ac, bwb = bwb_rows(reduce_states=REDUCE_STATES)
+    _, ms = bwb_rows({"method": "minimum_state", "n_lag": 8})
     lines = [
         "# Validation",
         "",
@@ -156,53 +153,48 @@ def main() -> None:
         "",
         "## The built-in aircraft against its own GAFs",
         "",
-        f"`configs/aircraft/bwb_fem.yaml` (strip theory, minimum-state fit, {ac.config.rfa.n_lag} lags,",
-        f"{ac.config.modes.n_elastic} elastic modes), as `dzvload model build` checks every full state space",
+        f"`configs/aircraft/bwb_fem.yaml` (strip theory, Roger's fit with {ac.config.rfa.n_lag} lags per column,",
+        f"{ac.config.modes.n_elastic} elastic modes: {bwb[0]['states']} states), as `dzvload model build` checks it",
         "(`dzvload.aero.verify`): the elevator response of the eta_z law and the six wing-root loads from",
         "0.1 to 30 rad/s against the response solved from GAFs computed at each frequency (no fit),",
-        "as the largest difference over frequency in parts of the response's peak; and flutter by",
-        "the p-k method on the GAFs against the state space, from 100 to 700 m/s at the flight",
-        "point's density and Mach (the flight speed is 250.8 m/s; no flutter below 1.6 times it).",
+        "as the largest difference over frequency in parts of the response's peak, for the full state",
+        f"space and for the plant of at most {REDUCE_STATES} states the build writes (the elastic modes above",
+        "150 rad/s residualised, then a balanced singular perturbation of every state but the flight",
+        "mechanics: the fit's and the reduction's errors together); and",
+        "flutter by the p-k method on the GAFs against the full state space, from 100 to 700 m/s at",
+        "the flight point's density and Mach (the flight speed is 250.8 m/s; no flutter below 1.6",
+        "times it). These are the shipped plants (`builtin: bwb_fem`).",
+        "",
+        "| mass case | full: response error (worst output) | written plant: states | response error | "
+        "p-k flutter [m/s] | state space [m/s] | difference | k-method [m/s] | build [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in bwb:
+        lines.append(f"| {r['case']} | {_worst(r['resp'])} | {r['written']} | {_worst(r['red'])} | {_flutter_cells(r)} | "
+                     f"{r['time']:.0f} |")
+    lines += [
+        "",
+        "(build: modes, trim, GAFs, fit, state space and reduction, one BLAS thread.) The same aircraft",
+        "with a minimum-state fit of 8 lags (a few lag roots shared by all columns):",
         "",
         "| mass case | response error (worst output) | Mx response error | p-k flutter [m/s] | state space [m/s] | difference | k-method [m/s] |",
         "|---|---|---|---|---|---|---|",
     ]
-    for n, worst, name, mx, pk, ss, km in bwb:
-        diff = "-" if pk is None or ss is None else f"{ss.speed / pk.speed - 1.0:+.1%}"
-        lines.append(f"| {n} | {worst:.1%} ({name}) | {mx:.1%} | {'-' if pk is None else f'{pk.speed:.0f}'} | "
-                     f"{'-' if ss is None else f'{ss.speed:.0f}'} | {diff} | {'-' if km is None else f'{km.speed:.0f}'} |")
+    for r in ms:
+        lines.append(f"| {r['case']} | {_worst(r['resp'])} | {r['resp']['Mx']:.1%} | {_flutter_cells(r)} |")
     lines += [
         "",
-        "The fit's overall error is below 1 %, yet the state space's responses differ from the GAFs'",
-        "by tens of percent of their peaks: the overall error is dominated by the large rigid-body",
-        "entries, while the elevator column and the elastic block, which set the wing modes'",
-        "forcing and damping, are fitted to 100 % and more of some entries. Measured on mass case 4",
-        "(eta_z law): the elevator column's fit alone gives 37 % of the 53 %, the elastic block's",
-        "20 %. More lags (16, 24), more reduced frequencies (41, log spaced), Roger's fit (4 lags),",
-        "diagonal or structural weights and separate lags for the elevator column each move the",
-        "errors between outputs without bringing all below 10 %. `dzvload model build` says so in",
-        "a warning per mass case (`--strict` refuses such a plant); the shipped studies' plants",
-        "carry this misfit.",
-        "",
-        "Roger's fit with 8 lags per column (its fit now takes 1.7 s per mass case), mass case 4, the",
-        "same check; the reduced models keep the flight-mechanics states and reduce the elastic and",
-        "lag states together by balanced singular perturbation:",
-        "",
-        "| model | states | response error (worst output) | Mx | eta_z law | time [s] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for label, n, resp, dt in roger:
-        worst = max(resp, key=resp.get)
-        lines.append(f"| {label} | {n} | {resp[worst]:.1%} ({worst}) | {resp['Mx']:.1%} | {resp['eta_z_law']:.1%} | "
-                     f"{dt:.1f} |")
-    lines += [
-        "",
-        "(time: the fit for the full model, the reduction for the others). Roger's fit passes the",
-        "5 % check where the minimum-state fit misses by tens of percent. Its 976-state full model",
-        "(repeated lag roots: an ill-conditioned eigenvector basis, so frequency responses go",
-        "through one Schur decomposition) costs 25-60 s of reduction per mass case; moving the",
-        "packaged aircraft to it changes every shipped plant and the Tables A.2/A.3 of the",
-        "bwb_fem study, a step of its own.",
+        "The minimum-state fit's overall error is below 1 %, yet its state space's responses differ",
+        "from the GAFs' by tens of percent of their peaks: the overall error is dominated by the large",
+        "rigid-body entries, while the elevator column and the elastic block, which set the wing",
+        "modes' forcing and damping, are fitted to 100 % and more of some entries (on mass case 4,",
+        "eta_z law: the elevator column's fit alone gave 37 % of the 53 %, the elastic block's 20 %).",
+        "More lags (16, 24), more reduced frequencies, diagonal or structural weights and separate",
+        "lags for the elevator column each moved the errors between outputs without bringing all",
+        "below 10 %. Roger's fit gives every GAF column its own lag terms and passes the 5 % check;",
+        "its full model (repeated lag roots: an ill-conditioned eigenvector basis, so frequency",
+        "responses go through one Schur decomposition) costs most of the build time in the",
+        "balanced reduction.",
         "",
         "The k-method orders its branches by frequency at each k and does not track modes; on the",
         "free aircraft, where the first wing mode couples with the rigid-body pitch, it can miss",

@@ -49,18 +49,25 @@ def bwb_chain():
 
 @pytest.fixture(scope="session")
 def bwb_build(bwb_chain):
-    """``build(mass_case, reduce_states=None, method="spa")``: the chain's model of a mass case
-    of the packaged BWB (:func:`dzvload.aero.pipeline.build_case`), each built once per session."""
+    """``build(mass_case, reduce_states=None, method="spa", rfa=None)``: the chain's model of a
+    mass case of the packaged BWB (:func:`dzvload.aero.pipeline.build_case`), each built once per
+    session. ``rfa`` replaces the packaged fit's method (``"minimum_state"``: 8 shared lags, a
+    200-state full model that reduces in a second, for tests of the chain's algorithms)."""
+    from dataclasses import replace
+
     from dzvload.aero.pipeline import build_case, select_cases
 
     cfg, ac = bwb_chain
     built: dict = {}
 
-    def build(mass_case: int = 4, reduce_states: int | None = None, method: str = "spa"):
-        key = (mass_case, reduce_states, method)
+    def build(mass_case: int = 4, reduce_states: int | None = None, method: str = "spa", rfa: str | None = None):
+        key = (mass_case, reduce_states, method, rfa)
         if key not in built:
+            air = ac
+            if rfa is not None and rfa != cfg.rfa.method:
+                air = replace(ac, config=cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": rfa})}))
             with single_thread():
-                built[key] = build_case(ac, select_cases(cfg, mass_case)[0], reduce_states, method)
+                built[key] = build_case(air, select_cases(cfg, mass_case)[0], reduce_states, method)
         return built[key]
 
     return build

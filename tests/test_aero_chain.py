@@ -21,7 +21,7 @@ SHIPPED_MC4 = Path(__file__).resolve().parents[1] / "dzvload" / "data" / "aircra
 
 @pytest.fixture(scope="module")
 def bwb(bwb_chain, bwb_build):
-    return bwb_chain[1], bwb_build(4, 30)
+    return bwb_chain[1], bwb_build(4, 40)      # the shipped plant's build (Roger fit, balanced SPA to 40 states)
 
 
 def test_static_loads_force_summation_equals_mode_displacement(bwb):
@@ -36,9 +36,12 @@ def test_static_loads_force_summation_equals_mode_displacement(bwb):
 
 def test_full_model_size_and_eq13_states(bwb):
     ac, m = bwb
-    assert 180 <= m.full.n_states <= 220
+    ne = m.modal.n_modes - m.modal.n_rigid
     assert m.full.states[:4] == ("u", "w", "theta", "q")
-    assert sum(s.startswith("lag_") for s in m.full.states) == ac.config.rfa.n_lag
+    assert sum(s.startswith(("xi_", "xi_dot_")) for s in m.full.states) == 2 * ne == 2 * ac.config.modes.n_elastic
+    # Roger's fit: n_lag lag states per GAF column (every mode and the elevator)
+    assert sum(s.startswith("lag_") for s in m.full.states) == ac.config.rfa.n_lag * (m.modal.n_modes + 1)
+    assert m.full.n_states == 4 + 2 * ne + ac.config.rfa.n_lag * (m.modal.n_modes + 1)
 
 
 def _window_peak(peaks, lo, hi):
@@ -53,7 +56,7 @@ def eta_z_peaks(plant):
 
 
 def _sas_loop_mc4(m):
-    """MC4's full model in the SAS loop with the study's gains (designed on the shipped 32-state plant)."""
+    """MC4's full model in the SAS loop with the study's gains (designed on the shipped 40-state plant)."""
     g = read_npz(SHIPPED_MC4).meta["sas_gains"]
     return sas_closed_loop(m.full, g)
 
@@ -61,14 +64,14 @@ def _sas_loop_mc4(m):
 def test_eta_z_peaks_of_mass_case_4(bwb):
     """Fig. 7: MC4's elevator -> eta_z-law response of the SAS aircraft (the paper's "original
     aircraft", section 5) peaks at 5.94 and 12.58 rad/s (first and second wing bending; the outer
-    wing's mass and stiffness are tuned for it, benchmarks/tune_bwb_fem.py). Full 200-state model;
-    without the SAS the first peak lies 1 % higher."""
+    wing's mass and stiffness are tuned for it on the shipped plant, benchmarks/tune_bwb_fem.py).
+    Full 1172-state model; without the SAS the first peak lies 2 % higher."""
     _, m = bwb
     pk = eta_z_peaks(_sas_loop_mc4(m))
     assert _window_peak(pk, 3.0, 9.0)[0] == pytest.approx(5.94, rel=5e-3)
     assert _window_peak(pk, 9.0, 18.0)[0] == pytest.approx(12.58, rel=5e-3)
     open_loop = eta_z_peaks(m.full)
-    assert 5.94 < _window_peak(open_loop, 3.0, 9.0)[0] < 5.94 * 1.02
+    assert 5.94 < _window_peak(open_loop, 3.0, 9.0)[0] < 5.94 * 1.03
 
 
 @pytest.mark.slow(reason="builds the chain model of all seven mass cases")
@@ -97,10 +100,10 @@ def test_two_dominant_eta_z_peaks_of_mass_case_4(bwb):
 
 def test_reduced_model_matches_full_model_to_30_rad_s(bwb):
     _, m = bwb
-    assert m.reduced.model.n_states == 30 and m.reduced.method == "spa"
+    assert m.reduced.model.n_states == 40 and m.reduced.method == "spa"
     assert max(m.rom_error.values()) < 0.02
-    keep = [s for s in m.full.states if not s.startswith("xi")]
-    assert set(keep) <= set(m.reduced.model.states)  # flight-mechanics and lag states kept as they are
+    keep = ["u", "w", "theta", "q"]
+    assert m.reduced.model.states[:4] == tuple(keep)  # flight-mechanics states kept as they are
     # unstable (flight-mechanics) poles survive the reduction
     up_full = np.sort(np.linalg.eigvals(m.full.A).real)[-1]
     up_red = np.sort(np.linalg.eigvals(m.reduced.model.A).real)[-1]
@@ -180,8 +183,15 @@ def test_cli_modes_trim_and_errors(capsys):
 
 def test_cli_build_writes_npz(tmp_path, capsys):
     io = pytest.importorskip("dzvload.models.io")
+    import yaml
+
+    raw = yaml.safe_load(open(cfgmod.default_config_path()))
+    raw["rfa"]["method"] = "minimum_state"    # 8 shared lags: a 200-state model that reduces in a second
+    cfg = tmp_path / "ms.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
     f = tmp_path / "bwb.npz"
-    code, out = _cli(["model", "build", "--mass-case", "4", "--reduce", "30", "--out", str(f), "--json"], capsys)
+    code, out = _cli(["model", "build", "--config", str(cfg), "--mass-case", "4", "--reduce", "30", "--out", str(f),
+                      "--json", "--no-check"], capsys)
     assert code == 0
     rep = json.loads(out.out)["cases"][0]
     assert rep["states_reduced"] == 30 and rep["rom_error_max"] < 0.02

@@ -170,7 +170,9 @@ def test_model_flutter_command_on_the_packaged_bwb(tmp_path):
     pk, ss, km = s["pk_flutter"], s["state_space_flutter"], s["k_method_flutter"]
     assert 400.0 < pk["speed_m_s"] < 600.0 and pk["mode"] == "elastic 1"
     assert km["speed_m_s"] == pytest.approx(pk["speed_m_s"], rel=0.02)
-    assert s["flutter_speed_difference"] == pytest.approx(abs(ss["speed_m_s"] - pk["speed_m_s"]) / pk["speed_m_s"], rel=1e-3)
+    # the summary's speeds are rounded to 1e-3 m/s, its difference to 1e-6
+    assert s["flutter_speed_difference"] == pytest.approx(abs(ss["speed_m_s"] - pk["speed_m_s"]) / pk["speed_m_s"],
+                                                          rel=1e-3, abs=5e-6)
     assert any(re > 0.5 and im == 0.0 for re, im in s["unstable_roots_1_s"])
     files = json.loads((tmp_path / "fl" / "manifest.json").read_text())["files"]
     assert set(files) == {"vg.csv", "flutter.csv", "vg_mc4.png"}
@@ -190,8 +192,8 @@ def test_model_flutter_rejects_a_bad_speed_range(capsys, speeds):
 # ------------------------------------------------------------------ the build's check against its own GAFs
 def test_exact_response_is_the_state_space_when_given_the_fit_as_gafs(bwb_chain, bwb_build, monkeypatch):
     """The harmonic solution of verify.exact_response, fed the rational fit in place of the GAFs,
-    is the state space's frequency response (to 1e-9 of each output's peak): the comparison
-    measures the fit and nothing else."""
+    is the state space's frequency response (to 1e-7 of each output's peak; 1.4e-8 measured, the
+    rounding of the 1172-state model's Schur solve): the comparison measures the fit and nothing else."""
     from dzvload.aero import pipeline, verify
 
     ac, m = bwb_chain[1], bwb_build(4)
@@ -206,26 +208,42 @@ def test_exact_response_is_the_state_space_when_given_the_fit_as_gafs(bwb_chain,
     ss = coupled.freqresp(m.full.A, m.full.B, m.full.C, m.full.D, w)[:, :, 0]
     for j, name in enumerate(coupled.OUTPUT_NAMES):
         k = m.full.outputs.index(name)
-        assert np.max(np.abs(ss[:, k] - ex[:, j])) < 1e-9 * np.max(np.abs(ss[:, k])), name
+        assert np.max(np.abs(ss[:, k] - ex[:, j])) < 1e-7 * np.max(np.abs(ss[:, k])), name
 
 
 def test_model_build_checks_its_plant_and_strict_refuses_a_misfit(tmp_path, capsys):
-    """The packaged BWB's mass case 4: its elevator responses differ from the GAFs' by more than
-    the 5 % allowed (Fz 83 % of the peak measured); the build says so and writes the plant,
-    --strict refuses it with one line and writes nothing."""
+    """The packaged BWB's mass case 4 (Roger's fit) passes the build's check: its elevator
+    responses within 5 % of the GAFs' (4.7 % measured, Mx) and no flutter in range by either
+    method. The same aircraft with a minimum-state fit of 8 lags misses by tens of percent (83 %
+    of the Fz peak measured): the build says so and writes the plant, --strict refuses it with
+    one line and writes nothing."""
+    import yaml
+
+    from dzvload.aero import config as cfgmod
+
     out = tmp_path / "mc4.npz"
     with pytest.raises(SystemExit) as exc:
         main(["model", "build", "--mass-case", "4", "--json", "--out", str(out)])
     cap = capsys.readouterr()
-    assert exc.value.code == 0 and out.exists()
+    assert exc.value.code == 0 and out.exists() and "warning" not in cap.err
     check = json.loads(cap.out)["cases"][0]["check"]
-    assert check["response_error_max"] > 0.05 and check["problems"]
+    assert check["response_error_max"] < 0.05 and not check["problems"]
     assert set(check["response_error"]) == {"eta_z_law", "Fx", "Fy", "Fz", "Mx", "My", "Mz"}
     assert check["flutter"]["pk_flutter"] is None and check["flutter"]["flutter_speed_difference"] == 0.0
+
+    raw = yaml.safe_load(open(cfgmod.default_config_path()))
+    raw["rfa"] = {"method": "minimum_state", "n_lag": 8}
+    ms = tmp_path / "ms.yaml"
+    ms.write_text(yaml.safe_dump(raw))
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "build", "--config", str(ms), "--mass-case", "4", "--json", "--out", str(out)])
+    cap = capsys.readouterr()
+    check = json.loads(cap.out)["cases"][0]["check"]
+    assert exc.value.code == 0 and check["response_error_max"] > 0.2 and check["problems"]
     assert cap.err.startswith("warning: mass case 4: the state space fails its check: its elevator response")
     strict = tmp_path / "strict.npz"
     with pytest.raises(SystemExit) as exc:
-        main(["model", "build", "--mass-case", "4", "--strict", "--out", str(strict)])
+        main(["model", "build", "--config", str(ms), "--mass-case", "4", "--strict", "--out", str(strict)])
     err = capsys.readouterr().err.strip()
     assert exc.value.code == 2 and len(err.splitlines()) == 1 and "--strict: nothing written" in err
     assert not strict.exists()
@@ -247,3 +265,8 @@ def test_schur_frequency_response_equals_the_per_frequency_solve():
     assert np.max(np.abs(freqresp_schur(a, b, c, d, w) - ref)) < 1e-11 * np.max(np.abs(ref))
     p = Plant(a, b, c, d, inputs=("u",), outputs=("y1", "y2"), states=tuple(f"x{i}" for i in range(n)))
     assert np.max(np.abs(p.freqresp("u", "y2", w) - ref[:, 1, 0])) < 1e-11 * np.max(np.abs(ref))
+    # the same system in badly scaled coordinates (state scales over 8 decades, as modal and lag
+    # coordinates have): same response, to the same accuracy (the balancing takes the scales out)
+    sc = np.logspace(-4, 4, n)
+    a_s, b_s, c_s = a * sc[:, None] / sc[None, :], b * sc[:, None], c / sc[None, :]
+    assert np.max(np.abs(freqresp_schur(a_s, b_s, c_s, d, w) - ref)) < 1e-10 * np.max(np.abs(ref))

@@ -109,7 +109,10 @@ def _ma(ac, m, full, w=W, unweighted=False):
     s_rows = mode_acceleration_rows(ac, full, n - mod.n_rigid)
     q_ma = _row_gaf(ac, m, s_rows, m.gaf.k)
     s_hh, s_ma = _slopes(ac, m, s_rows)
-    if unweighted:
+    if fit.kind == "roger":     # the chain fits a Roger model's rows with Roger's own operator
+        n_cols = fit.a0.shape[1]
+        ma_fit = rfa.roger_fit(m.gaf.k, q_ma, fit.lags[::n_cols], fit.derivative_cols, slope0=s_ma)
+    elif unweighted:
         kw = {} if s_ma is None else {"slope0": s_ma}
         ma_fit = rfa.fit_rows(fit, m.gaf.k, q_ma, **kw)
     else:
@@ -128,7 +131,7 @@ def _ma(ac, m, full, w=W, unweighted=False):
 @pytest.fixture(scope="module")
 def bwb(bwb_chain, bwb_build, bwb_mc4_modes):
     case, full = bwb_mc4_modes
-    return bwb_chain[1], case, full, bwb_build(4)
+    return bwb_chain[1], case, full, bwb_build(4, rfa="minimum_state")   # the weighted row fit is minimum-state's
 
 
 # ------------------------------------------------------------------ statics (trim, Eq. 11 at p = 0)
@@ -230,9 +233,9 @@ def test_state_space_all_modes_fs_equals_md_and_md_converges():
 
 @pytest.mark.parametrize("n_lag", [4, 8])
 def test_roger_fits_build_with_loads_in_equilibrium(n_lag):
-    """rfa: {method: roger} builds end to end (8 lags: the weighted refit of the modal rows
-    differs from Roger's own D by 16 %, but not in value: the refit replaces it), and the
-    plant's force-summation loads equal the mode-acceleration recovery of its motion."""
+    """rfa: {method: roger} builds end to end, its cut-load rows fitted by Roger's own operator
+    (linear entry by entry, test_roger_fit_is_linear_in_the_data), and the plant's
+    force-summation loads equal the mode-acceleration recovery of its motion."""
     cfg = _coarse_cfg()
     cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": n_lag})})
     ac = build_aircraft(cfg)
@@ -259,6 +262,23 @@ def _synthetic(seed):
          + sum(lagm[j] * (p / (p + lags[j]))[:, None, None] for j in range(3))
          + 0.05 * colscale * np.exp(-ks)[:, None, None] * np.sin(5 * ks)[:, None, None])
     return ks, q, lags, dc, rng
+
+
+def test_roger_fit_is_linear_in_the_data():
+    """Roger's fit is one linear least-squares operator applied entry by entry, its k = 0 value and
+    quasi-steady slopes included: rows T Q fitted by roger_fit itself are exactly T times the
+    fitted Q. The chain fits the cut loads of a Roger model this way (dzvload.aero.pipeline.fit_gaf),
+    so they are the resultant of the fitted forces without refitting the modal rows."""
+    ks, q, lags, dc, rng = _synthetic(3)
+    t = rng.normal(size=(3, q.shape[1]))
+    slope = rng.normal(size=q.shape[1:])
+    slope[:, ~dc] = np.nan
+    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope)
+    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope)
+    scale = np.max(np.abs(fit.evaluate(ks)))
+    assert np.allclose(rows.evaluate(ks), np.einsum("lr,krc->klc", t, fit.evaluate(ks)), rtol=0, atol=1e-9 * scale)
+    assert np.allclose(rows.d, t @ fit.d, rtol=0, atol=1e-9 * np.max(np.abs(fit.d)))
+    assert np.array_equal(rows.e, fit.e) and np.array_equal(rows.lags, fit.lags)
 
 
 @pytest.mark.parametrize("kind", ["minimum_state", "roger"])

@@ -98,7 +98,7 @@ def one_blas_thread():
 
 @pytest.fixture(scope="module")
 def mc4(bwb_build):
-    full = bwb_build(4).full
+    full = bwb_build(4, rfa="minimum_state").full     # 8 shared lag states, kept as they are
     keep = [s for s in full.states if not s.startswith("xi")]
     return full, keep
 
@@ -113,15 +113,16 @@ def test_chain_rom_stable_accurate_and_exact_at_dc(mc4, one_blas_thread):
     g0 = freqresp(*_abcd(full), [0.0])[0, :, 0]
     gf = freqresp(*_abcd(full), W_BAND)[:, :, 0]
     peak = np.abs(gf).max(axis=0)
-    for n in range(24, 35):
+    for n in range(29, 35):
         red = reduce_keep(full, keep, n, "spa").model
         assert red.n_states == n and red.states[:len(keep)] == tuple(keep)
         evr = np.linalg.eigvals(red.A)
         assert int(np.sum(evr.real > 0)) == n_unst, n           # no spurious unstable pole
         assert abs(evr.real.max() - re_max) < 0.01 * re_max, n  # the pitch pole itself
         err = np.max(np.abs(freqresp(*_abcd(red), W_BAND)[:, :, 0] - gf) / peak)   # = max of response_error
-        # measured on the shipped bwb_fem.yaml: 2.9 % at 24, 0.7-0.9 % at 25-28, <= 0.6 % from 29 on
-        assert err < (0.035 if n < 25 else 0.012), (n, err)
+        # measured on bwb_fem.yaml with the minimum-state fit: 1.4-1.8 % from 29 to 31 states,
+        # 0.9-1.2 % from 32 on (below 29 it grows to 5-120 %: the order must hold the wing modes)
+        assert err < (0.02 if n < 32 else 0.013), (n, err)
         assert np.allclose(freqresp(*_abcd(red), [0.0])[0, :, 0], g0, rtol=1e-6, atol=1e-9 * np.abs(g0).max()), n
 
 

@@ -81,7 +81,7 @@ def test_run_and_baseline_and_compare(study, tmp_path, capsys):
 def test_compare_says_when_the_aircraft_differ(study, tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
     assert _cli(["run", str(study), "-o", str(a), "--quiet", "--no-plots"], capsys)[0] == 0
-    other = dict(STUDY, aircraft={"builtin": "bwb_fem"}, simulation=dict(STUDY["simulation"], dt_s=0.002))
+    other = dict(STUDY, aircraft={"builtin": "bwb_fem"}, simulation=dict(STUDY["simulation"], dt_s=0.001))
     p = tmp_path / "other.yaml"
     p.write_text(yaml.safe_dump(other, sort_keys=False))
     assert _cli(["run", str(p), "-o", str(b), "--quiet", "--no-plots"], capsys)[0] == 0

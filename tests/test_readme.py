@@ -75,7 +75,7 @@ ROOT = README.parent
 SLOW = {
     "dzvload sweep": "three sweeps of 3136 cases as the README writes them (80 s, the surrogate's and a Dask resume)",
     "dzvload tune": "differential evolution over 56 cases per candidate (about 20 s)",
-    "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 1 min)",
+    "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 4 min)",
     "dzvload model flutter": "p-k flutter of all seven mass cases over 61 speeds (about 30 s)",
 }
 #: Commands another test runs (they need files an earlier README block writes).

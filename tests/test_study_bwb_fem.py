@@ -1,7 +1,7 @@
 """The bwb_fem study: shipped plants rebuilt from the chain, and the run against a fine-step reference.
 
 * ``dzvload/data/aircraft/bwb_fem/bwb_mc4.npz`` is rebuilt from ``bwb_fem.yaml`` the way
-  the study file documents (``--reduce 32 --method modal``, one BLAS thread) and compared
+  the study file documents (``--reduce 40 --sas``: Roger's fit, balanced SPA; one BLAS thread) and compared
   by frequency response (the state basis is not compared) and by its 1 g loads.
 * Mass case 4 of ``studies/bwb_fem_pushpull.yaml`` (SAS only and DZV) through the whole
   runner path is compared with :func:`dzvload.sim.reference.reference_simulate`
@@ -38,7 +38,7 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_build):
     from dzvload.aero.trim import LOAD_NAMES
 
     shipped = read_npz(SHIPPED / "bwb_mc4.npz")
-    m = bwb_build(4, 32, "modal")
+    m = bwb_build(4, 40)
     red = m.reduced.model
     assert red.states == shipped.states and red.outputs == shipped.outputs
     w = np.geomspace(0.5, 30.0, 120)
@@ -50,13 +50,14 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_build):
         assert shipped.meta["static_loads"][k] == pytest.approx(float(v), rel=1e-4, abs=1e-2)
     # the ROM matches the full model within the stated error up to 30 rad/s
     assert max(m.rom_error.values()) < 0.02
-    # the file names its elastic states, so sweeps (plant.modes[k]) find the aeroelastic modes:
-    # mode 0 of the shipped plant is the full 200-state model's first wing mode
+    # the file names its elastic states (the balanced states that replace the modes and lags), so
+    # sweeps (plant.modes[k]) find the aeroelastic modes: mode 0 of the shipped plant is the full
+    # model's first wing mode
     from dzvload.sweep.execute import elastic_mask
     from dzvload.sweep.paths import elastic_modes
 
     mask = elastic_mask(shipped, None)
-    assert mask.sum() == 20 and [shipped.states[i] for i in np.flatnonzero(mask)] == shipped.meta["elastic_states"]
+    assert mask.sum() == 36 and [shipped.states[i] for i in np.flatnonzero(mask)] == shipped.meta["elastic_states"]
     first = elastic_modes(shipped.A, mask)[0]
     ev = np.linalg.eigvals(m.full.A)
     ref = ev[np.argmin(np.abs(ev - first.omega * (-first.zeta + 1j * np.sqrt(1 - first.zeta ** 2))))]
@@ -68,7 +69,7 @@ def run4():
     return run_subset(STUDY)
 
 
-@pytest.mark.slow(reason="solve_ivp fine-tolerance reference of 32-state study cases over 20 s")
+@pytest.mark.slow(reason="solve_ivp fine-tolerance reference of 40-state study cases over 20 s")
 @pytest.mark.parametrize("label", ["none", "DZV"])
 def test_bwb_fem_study_matches_fine_step_reference(run4, label):
     res, out = run4

@@ -194,6 +194,16 @@ def test_mode_scales_move_exactly_the_targeted_eigenvalues():
     assert P.scale_modes(A, el, {0: 1.0}, {}) is A
 
 
+def test_elastic_modes_leave_out_heavily_damped_pairs():
+    """A balanced plant mixes aerodynamic-lag pairs (heavily damped) into the states of its modes:
+    plant.modes counts only the lightly damped pairs (zeta < 0.5), by frequency."""
+    rng = np.random.default_rng(3)
+    T = np.eye(6) + 0.2 * rng.standard_normal((6, 6))
+    A = T @ sl.block_diag(_osc(3.65, 0.94), _osc(5.94, 0.1), _osc(12.58, 0.05)) @ np.linalg.inv(T)
+    modes = P.elastic_modes(A, np.ones(6, dtype=bool))
+    assert [(round(m.omega, 10), round(m.zeta, 10)) for m in modes] == [(5.94, 0.1), (12.58, 0.05)]
+
+
 def test_mode_scale_keeps_residues_partial_fraction_check():
     A, el = _coupled()
     rng = np.random.default_rng(2)

@@ -52,20 +52,23 @@ FM_NAMES = ("x", "u", "h", "w", "theta", "q")
 def freqresp(a, b, c, d, w) -> np.ndarray:
     """G(jw) = C (jw I - A)^-1 B + D, shape (n_w, p, m).
 
-    Diagonalises A once (modal form) when its eigenvectors are well conditioned, else one
-    Schur decomposition and a triangular solve per frequency
-    (:func:`dzvload.models.statespace.freqresp_schur`).
+    Diagonalises A once (modal form) when its eigenvectors are well conditioned, else, and
+    for every system over :data:`dzvload.models.statespace.SCHUR_STATES` states (a Roger
+    fit's repeated lag roots leave its eigenvectors useless), one Schur decomposition and a
+    triangular solve per frequency (:func:`dzvload.models.statespace.freqresp_schur`).
     """
     import scipy.linalg
 
+    from dzvload.models.statespace import SCHUR_STATES, freqresp_schur
+
     w = np.asarray(w, float)
+    if a.shape[0] > SCHUR_STATES:
+        return freqresp_schur(a, b, c, d, w)
     lam, v = scipy.linalg.eig(a)
     if np.linalg.cond(v) < 1e8:
         cv = c @ v
         vb = np.linalg.solve(v, b)
         return np.einsum("pi,ki,im->kpm", cv, 1.0 / (1j * w[:, None] - lam[None, :]), vb) + d[None]
-    from dzvload.models.statespace import freqresp_schur
-
     return freqresp_schur(a, b, c, d, w)
 
 

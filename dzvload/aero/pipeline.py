@@ -104,7 +104,7 @@ def quasi_steady_slopes(ac: Aircraft, modal: ModalModel, tr: TrimResult | None, 
 
 def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None = None,
             ) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
-    """Minimum-state (or Roger) fit of the GAFs and, with the same lags and E, the cut loads.
+    """Minimum-state (or Roger) fit of the GAFs and, with the same lags and E, the cut loads (Eq. 10).
 
     ``slopes`` = (GAF, cut-load) slopes at ``p = 0`` to match exactly
     (:func:`quasi_steady_slopes`), NaN in free columns.
@@ -115,10 +115,26 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     dcols = np.r_[np.ones(nm, bool), False]
     s_hh, s_load = (None, None) if slopes is None else slopes
     if cfg.method == "roger":
-        fit = rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
-    else:
-        fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
+        # one linear least-squares operator, entry by entry: the cut-load rows fitted by it are the
+        # resultant of the fitted nodal forces, consistent with the modal rows by construction
+        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh),
+                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load))
+    fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
     return fit, rfa.fit_rows(fit, gaf.k, gaf.q_load, slope0=s_load)
+
+
+#: Before a balanced reduction, the elastic modes whose in-vacuo frequency exceeds this many
+#: times the band's upper frequency (150 rad/s for the default band) are residualised: they
+#: respond quasi-statically in the band, and balanced states made of them are fast, lightly
+#: damped poles (up to 2800 rad/s, zeta 0.4, on the packaged aircraft) that would need time
+#: steps of 0.2 ms.
+FAST_FACTOR = 5.0
+
+#: Poles of a balanced model faster than this [1/s] are residualised too (DC exact): a balanced
+#: singular perturbation leaves now and then a real pole of a few thousand 1/s, which a 1 ms
+#: time step (the shipped studies', |lambda| dt <= 0.5) cannot take. The build's check against
+#: the GAFs certifies the result.
+POLE_LIMIT = 500.0
 
 
 def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, method: str = "spa",
@@ -132,8 +148,10 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     reduce_states : int, optional
         Total states of the reduced model; no reduction when omitted.
     method : {"spa", "truncate", "modal"}
-        Balanced reduction of the elastic block (:func:`.reduce.reduce_keep`) or
-        residualisation of the highest elastic modes (:func:`.reduce.reduce_modal`).
+        Balanced reduction (:func:`.reduce.reduce_keep`) of every state but the flight
+        mechanics (and a minimum-state fit's lag states, :func:`kept_states`), after the
+        elastic modes above :data:`FAST_FACTOR` times ``band[1]`` are residualised; or
+        residualisation of the highest elastic modes only (:func:`.reduce.reduce_modal`).
     keep_positions : bool
         Keep the states x and h of Eq. 13 (no output depends on them).
     band : (float, float)
@@ -150,9 +168,11 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     slopes = quasi_steady_slopes(ac, modal, tr)
     t3 = time.perf_counter()
     fit, load_fit = fit_gaf(ac, gaf, slopes)
-    # cut-load rows weighted like the modal rows: force summation in equilibrium with the modes
-    # (the modal rows refitted with them when the row problem has many near-equal solutions)
-    fit, load_fit = coupled.consistent_fit(fit, gaf.k, gaf.q_hh, gaf.q_load, *slopes)
+    if fit.kind != "roger":
+        # minimum-state: cut-load rows weighted like the modal rows, force summation in equilibrium
+        # with the modes (the modal rows refitted with them when the row problem has many
+        # near-equal solutions)
+        fit, load_fit = coupled.consistent_fit(fit, gaf.k, gaf.q_hh, gaf.q_load, *slopes)
     ferr = rfa.fit_error(fit, gaf.k, gaf.q_hh)
     lerr = rfa.fit_error(load_fit, gaf.k, gaf.q_load)
     t4 = time.perf_counter()
@@ -166,14 +186,31 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     t5 = time.perf_counter()
     red, err = None, {}
     if reduce_states is not None:
-        keep = [s for s in full.states if not s.startswith("xi")]
-        red = reduce_modal(full, reduce_states) if method == "modal" else \
-            reduce_keep(full, keep, reduce_states, method, band)
+        keep = kept_states(full, cfg.rfa.method)
+        if method == "modal":
+            red = reduce_modal(full, reduce_states)
+        else:
+            # the structural modes far above the band first, quasi-statically (exact at DC): a
+            # balanced model of them keeps fast, lightly damped states that set the time step
+            n_slow = int(np.sum(modal.omega[modal.n_rigid:] <= FAST_FACTOR * band[1]))
+            pre = full if n_slow == modal.n_modes - modal.n_rigid else \
+                reduce_modal(full, full.n_states - 2 * (modal.n_modes - modal.n_rigid - n_slow)).model
+            red = reduce_keep(pre, keep, reduce_states, method, band, w_fast=POLE_LIMIT)
         err = response_error(full, red.model, np.geomspace(band[0], band[1], 300))
     t6 = time.perf_counter()
     timings = {"modes": t1 - t0, "trim": t2 - t1, "gaf": t3 - t2, "rfa": t4 - t3, "state_space": t5 - t4,
                "reduce": t6 - t5, "total": t6 - t0}
     return MassCaseModel(case, modal, tr, gaf, fit, load_fit, ferr, lerr, full, red, err, timings)
+
+
+def kept_states(full, rfa_method: str) -> list[str]:
+    """States a balanced reduction keeps unchanged: the flight mechanics, and the lag states of a
+    minimum-state fit (a few lags shared by all modes). A Roger fit's lags (n_lag per column,
+    hundreds of states) are reduced with the elastic block they belong to.
+    """
+    if rfa_method == "roger":
+        return [s for s in full.states if not s.startswith(("xi", "lag"))]
+    return [s for s in full.states if not s.startswith("xi")]
 
 
 def select_cases(cfg: AircraftFem, number: int | None) -> list[MassCase]:

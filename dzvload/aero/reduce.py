@@ -169,6 +169,28 @@ def balanced_reduction(a, b, c, d, order: int, method: str = "spa", w_max: float
     return ar, br, cr, dr, hsv
 
 
+def residualise_fast(a, b, c, d, w_fast: float):
+    """Singular perturbation of the modes faster than ``w_fast`` [rad/s or 1/s] (section 3.4).
+
+    An ordered real Schur form ``A = Z T Z^T`` puts the eigenvalues with ``|lambda| <= w_fast``
+    first; the Sylvester equation ``T11 X - X T22 + T12 = 0`` decouples the two blocks, and the
+    fast block is residualised (``x_f' = 0``): ``A_r = T11``, ``B_r = B1 - X B2``, ``C_r = C1``,
+    ``D_r = D - (C1 X + C2) T22^-1 B2`` (DC gain kept). Returns ``(a_r, b_r, c_r, d_r)``; the
+    system itself when no mode is that fast.
+    """
+    import scipy.linalg
+
+    n = a.shape[0]
+    t, z, n_slow = scipy.linalg.schur(a, output="real", sort=lambda re, im: np.hypot(re, im) <= w_fast)
+    if n_slow == n:
+        return a, b, c, d
+    t11, t12, t22 = t[:n_slow, :n_slow], t[:n_slow, n_slow:], t[n_slow:, n_slow:]
+    x = scipy.linalg.solve_sylvester(t11, -t22, -t12)
+    bt, ct = z.T @ b, c @ z
+    b1, b2, c1, c2 = bt[:n_slow], bt[n_slow:], ct[:, :n_slow], ct[:, n_slow:]
+    return t11, b1 - x @ b2, c1, d - (c1 @ x + c2) @ np.linalg.solve(t22, b2)
+
+
 @dataclass
 class Reduction:
     """Reduced model and what was discarded."""
@@ -198,7 +220,8 @@ def port_scales(full: Plant, keep: np.ndarray, w: np.ndarray) -> tuple[np.ndarra
 
 
 def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
-                w_band: tuple[float, float] = (0.1, 30.0), w_max: float | None = 45.0) -> Reduction:
+                w_band: tuple[float, float] = (0.1, 30.0), w_max: float | None = 45.0,
+                w_fast: float | None = None) -> Reduction:
     """Reduce the states not in ``keep_names`` to reach ``n_states`` in total (section 3.4).
 
     Parameters
@@ -214,6 +237,9 @@ def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
         Band [rad/s] for the port normalisation.
     w_max : float, optional
         Upper limit [rad/s] of the band-limited gramians (None: full band).
+    w_fast : float, optional
+        Residualise the reduced block's poles faster than this [1/s] (:func:`residualise_fast`):
+        the model then has fewer than ``n_states`` states, one per pole removed.
     """
     keep = np.array([full.states.index(s) for s in keep_names], dtype=int)
     el = np.setdiff1d(np.arange(full.n_states), keep)
@@ -232,6 +258,9 @@ def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
     c_t = np.vstack([c_e / s_y[:, None], a_ke / s_dxk[:, None]])
     d_t = np.zeros((c_t.shape[0], b_t.shape[1]))
     ar, br, cr, dr, hsv = balanced_reduction(a_ee, b_t, c_t, d_t, r, method, w_max)
+    if w_fast is not None:
+        ar, br, cr, dr = residualise_fast(ar, br, cr, dr, w_fast)
+    n_bal = ar.shape[0]
     # unscale
     in_s = np.r_[1.0, 1.0 / s_xk]
     out_s = np.r_[s_y, s_dxk]
@@ -254,7 +283,7 @@ def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
         raise ModelError("reduce", n_states, f"the {method} model of this order has {int(np.sum(ev.real > 0))} "
                          f"unstable poles (largest real part {ev.real.max():.3g} 1/s), the full model "
                          f"{n_unst_full}; use another order or --method modal")
-    names = tuple(full.states[i] for i in keep) + tuple(f"bal_{i + 1}" for i in range(r))
+    names = tuple(full.states[i] for i in keep) + tuple(f"bal_{i + 1}" for i in range(n_bal))
     bound = 2.0 * float(np.sum(hsv[r:]))
     return Reduction(Plant(a_red, b_red, c_red, d_red, full.inputs, full.outputs, names, name=full.name), hsv, bound, method)
 

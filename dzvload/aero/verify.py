@@ -225,19 +225,21 @@ def exact_response(ac, m, w) -> np.ndarray:
     return out
 
 
-def response_comparison(ac, m, band=RESPONSE_BAND, outputs=RESPONSE_OUTPUTS) -> dict[str, float]:
-    """Per output: ``max_w |G_ss - G_gaf| / max_w |G_gaf|`` of the built state space ``m.full``.
+def response_comparison(ac, m, band=RESPONSE_BAND, outputs=RESPONSE_OUTPUTS, reduced: bool = False) -> dict[str, float]:
+    """Per output: ``max_w |G_ss - G_gaf| / max_w |G_gaf|`` of the built state space.
 
-    ``G_gaf`` from :func:`exact_response`; ``band`` = (low, high [rad/s], count).
+    ``G_gaf`` from :func:`exact_response`; ``band`` = (low, high [rad/s], count). The state
+    space is the full one (``m.full``) or, with ``reduced``, the reduced model a build writes
+    (``m.reduced.model``): its difference holds the fit's and the reduction's together.
     """
     w = np.geomspace(band[0], band[1], int(band[2]))
     exact = exact_response(ac, m, w)
-    full = m.full
-    ss = coupled.freqresp(full.A, full.B, full.C, full.D, w)[:, :, 0]
+    plant = m.reduced.model if reduced else m.full
+    ss = coupled.freqresp(plant.A, plant.B, plant.C, plant.D, w)[:, :, 0]
     err = {}
     for name in outputs:
         j = list(coupled.OUTPUT_NAMES).index(name)
-        k = list(full.outputs).index(name)
+        k = list(plant.outputs).index(name)
         peak = float(np.max(np.abs(exact[:, j])))
         err[name] = float(np.max(np.abs(ss[:, k] - exact[:, j])) / peak) if peak > 0 else 0.0
     return err

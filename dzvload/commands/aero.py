@@ -81,7 +81,8 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
             "reduction": None if not reduced else m.reduced.method,
             "speed_m_s": ac.flight.speed, "dynamic_pressure_pa": ac.flight.dynamic_pressure, "mach": ac.flight.mach,
             "static_loads": {k: float(v) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)},
-            "elastic_states": [s for s in ss.states if s.startswith("xi")]}   # for dzvload sweep's plant.modes
+            # for dzvload sweep's plant.modes: the modal states, or the balanced states that replace them
+            "elastic_states": [s for s in ss.states if s.startswith(("xi", "bal"))]}
     plant = replace(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
     if sas:
         import numpy as np
@@ -101,11 +102,13 @@ def build_cmd(
     config: Optional[Path] = _CONFIG,
     mass_case: Optional[int] = _CASE,
     reduce: Optional[int] = typer.Option(None, "--reduce", metavar="N", help="Total states of the reduced model "
-                                         "(flight-mechanics and lag states are always kept)."),
-    method: str = typer.Option("spa", "--method", metavar="METHOD", help="Reduction: spa (balanced singular perturbation of the "
-                               "elastic block, stability preserving, exact at DC; default), modal (keep the lowest "
-                               "elastic modes, residualise the others) or truncate (balanced truncation: drops the "
-                               "quasi-static elastic deflection, not suited to these plants)."),
+                                         "(the flight-mechanics states, and a minimum-state fit's lag states, are "
+                                         "kept as they are)."),
+    method: str = typer.Option("spa", "--method", metavar="METHOD", help="Reduction: spa (the elastic modes above "
+                               "150 rad/s residualised, then balanced singular perturbation of the other states, "
+                               "exact at DC; default), modal (keep the lowest elastic modes and every lag state, "
+                               "residualise the other modes: for minimum-state fits) or truncate (balanced "
+                               "truncation: drops the quasi-static elastic deflection, not suited to these plants)."),
     out: Optional[Path] = typer.Option(None, "--out", metavar="FILE", help="Write the plant(s) to FILE.npz "
                                        "(FILE_mc<N>.npz for several mass cases)."),
     sas: bool = typer.Option(False, "--sas", help="Design SAS gains on each written plant "
@@ -132,7 +135,9 @@ def build_cmd(
 
 
 def build_check(ac, m) -> dict:
-    """The full state space of a built mass case against its GAFs (:mod:`dzvload.aero.verify`)."""
+    """A built mass case against its GAFs (:mod:`dzvload.aero.verify`): the elevator responses
+    of the full state space and of the reduced model it writes (when reduced), and flutter of
+    the full state space."""
     from dzvload.aero import verify
 
     resp = verify.response_comparison(ac, m)
@@ -143,12 +148,21 @@ def build_check(ac, m) -> dict:
     if resp[worst] > verify.RESPONSE_TOLERANCE:
         problems.append(f"its elevator response differs from the GAFs' by {resp[worst]:.1%} of the peak ({worst}; "
                         f"at most {verify.RESPONSE_TOLERANCE:.0%} allowed)")
+    out = {"response_error": {k: round(v, 6) for k, v in resp.items()}, "response_error_max": round(resp[worst], 6),
+           "response_error_worst_output": worst}
+    if m.reduced is not None:
+        red = verify.response_comparison(ac, m, reduced=True)
+        rw = max(red, key=red.get)
+        out.update(reduced_response_error={k: round(v, 6) for k, v in red.items()},
+                   reduced_response_error_max=round(red[rw], 6), reduced_response_error_worst_output=rw)
+        if red[rw] > verify.RESPONSE_TOLERANCE:
+            problems.append(f"the reduced model's elevator response differs from the GAFs' by {red[rw]:.1%} of the "
+                            f"peak ({rw}; at most {verify.RESPONSE_TOLERANCE:.0%} allowed)")
     err = fc.flutter_error
     if err is not None and err > verify.FLUTTER_TOLERANCE:
         what = "flutters in the range only by one method" if not math.isfinite(err) else f"flutters {err:.1%} off"
         problems.append(f"it {what} against the p-k solution on the GAFs (at most {verify.FLUTTER_TOLERANCE:.0%})")
-    return {"response_error": {k: round(v, 6) for k, v in resp.items()}, "response_error_max": round(resp[worst], 6),
-            "response_error_worst_output": worst, "flutter": fl, "problems": problems}
+    return {**out, "flutter": fl, "problems": problems}
 
 
 def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, strict=False) -> None:
@@ -202,7 +216,7 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
         typer.echo(json.dumps({"aircraft": cfg.name, "cases": rows, "files": [str(p) for p in paths]}, indent=2))
         return
     head = ["case", "fuel", "states", "ROM", "eta_z peaks [rad/s]", "RFA err", "ROM err max", "ROM err eta_z",
-            "vs GAFs: resp err", "flutter diff", "time [s]"]
+            "vs GAFs: resp err", "reduced", "flutter diff", "time [s]"]
 
     def flutter_text(r):
         d = r["check"]["flutter"]["flutter_speed_difference"]
@@ -215,6 +229,8 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
               f"{r['rom_error_max']:.2%}" if "rom_error_max" in r else "-",
               f"{r['rom_error_eta_z']:.2%}" if "rom_error_eta_z" in r else "-",
               f"{r['check']['response_error_max']:.1%} ({r['check']['response_error_worst_output']})" if check else "-",
+              f"{r['check']['reduced_response_error_max']:.1%} ({r['check']['reduced_response_error_worst_output']})"
+              if check and "reduced_response_error_max" in r["check"] else "-",
               flutter_text(r) if check else "-", r["build_time_s"]] for r in rows]
     typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, q {ac.flight.dynamic_pressure:.0f} Pa, V {ac.flight.speed:.2f} m/s")
     typer.echo(tabulate(table, headers=head))

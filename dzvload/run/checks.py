@@ -16,11 +16,9 @@ from typing import Optional, Sequence
 
 from dzvload import study as S
 from dzvload.errors import InputError, SimulationError, located
+from dzvload.models.statespace import LIGHT_ZETA  # lightly damped: the time-step check and the report
 from dzvload.run.elements import FeedForward, min_delay
 from dzvload.run.plants import MassCase
-
-#: Lightly damped modes for the time-step check and the report: zeta below this.
-LIGHT_ZETA = 0.5
 
 
 def check_signals(study, outputs: Sequence[str]) -> tuple[list[str], list[str]]:

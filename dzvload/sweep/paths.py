@@ -282,11 +282,15 @@ def _pairs(w: np.ndarray) -> list[ElasticMode]:
 
 
 def elastic_modes(a: np.ndarray, elastic: np.ndarray, w: np.ndarray | None = None, v: np.ndarray | None = None) -> list[ElasticMode]:
-    """Elastic modes of ``A``: the oscillatory pairs that live most in the elastic states.
+    """Elastic modes of ``A``: its lightly damped pairs that are not flight-mechanics modes.
 
-    With ``n_e`` elastic states (a displacement and a velocity per mode) the plant has
-    ``n_e / 2`` elastic modes: the complex pairs of ``eig(A)`` with the largest elastic
-    participation ``|v_elastic|^2 / |v|^2`` (eigenvector energy in the elastic states).
+    The flight-mechanics pairs are those of the rigid states with the elastic ones
+    residualised (``A_rr - A_re A_ee^-1 A_er``, the quasi-static elastic correction); the pair
+    of ``A`` nearest to each of them is left out, whatever the scaling of the states (a
+    balanced plant's states carry no physical scale). Of the others, the pairs with damping
+    ratio below :data:`dzvload.models.statespace.LIGHT_ZETA` (not the heavily damped pairs of
+    the aerodynamic lags) and, when there are more than ``n_e / 2`` for ``n_e`` elastic states,
+    those with the largest elastic participation ``|v_elastic|^2 / |v|^2``.
 
     Parameters
     ----------
@@ -302,11 +306,27 @@ def elastic_modes(a: np.ndarray, elastic: np.ndarray, w: np.ndarray | None = Non
     list of ElasticMode
         By increasing natural frequency; indices refer to ``eig(a)``.
     """
+    from dzvload.models.statespace import LIGHT_ZETA
+
+    a = np.asarray(a, dtype=float)
     if w is None or v is None:
-        w, v = np.linalg.eig(np.asarray(a, dtype=float))
+        w, v = np.linalg.eig(a)
     elastic = np.asarray(elastic, dtype=bool)
     part = np.sum(np.abs(v[elastic, :]) ** 2, axis=0) / np.sum(np.abs(v) ** 2, axis=0)
     pairs = _pairs(w)
+    rigid = ~elastic
+    if rigid.any() and elastic.any():
+        a_ee = a[np.ix_(elastic, elastic)]
+        try:
+            a_r = a[np.ix_(rigid, rigid)] - a[np.ix_(rigid, elastic)] @ np.linalg.solve(a_ee, a[np.ix_(elastic, rigid)])
+        except np.linalg.LinAlgError:
+            a_r = None
+        if a_r is not None:
+            for lam in np.linalg.eigvals(a_r):
+                if lam.imag > 0.0 and pairs:
+                    nearest = min(pairs, key=lambda m: abs(w[m.index] - lam))
+                    pairs.remove(nearest)
+    pairs = [m for m in pairs if m.zeta < LIGHT_ZETA]
     n_modes = int(elastic.sum()) // 2
     chosen = sorted(pairs, key=lambda m: (-part[m.index], m.index))[:n_modes]
     return sorted(chosen, key=lambda m: (m.omega, m.index))

@@ -7,11 +7,12 @@ description: >
   Blended wing body of the NACRE/ACFA class (80 m span, 1520 m^2): centre body with spine,
   swept outer wings, engines on the aft centre body. Most of the fuel is in the centre body
   (50 t of 64 t per side), as in BWB designs whose thick centre section holds the tanks; 14 t
-  is in the outer-wing box. The outer wing carries 23.71 kg/m^2 of non-structural mass
-  (leading- and trailing-edge devices, secondary structure, systems: mass 1279.28 / 244.82 kg/m,
-  i_torsion 2.637e4 / 371 kg m at root / tip, on 900 / 150 kg/m of box structure). Tuned
-  inputs (benchmarks/tune_bwb_fem.py): the non-structural mass and the outer wing's out-of-plane
-  bending stiffness (within 0.3 % of the initial estimate) place mass case 4's eta_z-law peaks,
+  is in the outer-wing box. The outer wing carries 18.54 kg/m^2 of non-structural mass
+  (leading- and trailing-edge devices, secondary structure, systems: mass 1196.60 / 224.15 kg/m,
+  i_torsion 2.467e4 / 339 kg m at root / tip, on 900 / 150 kg/m of box structure). Tuned
+  inputs (benchmarks/tune_bwb_fem.py, on the shipped 40-state plant of the Roger fit): the
+  non-structural mass and the outer wing's out-of-plane bending stiffness (about 5 % below the
+  initial estimate) place mass case 4's eta_z-law peaks,
   with the SAS in the loop (the paper's "original aircraft"), at 5.94 and 12.58 rad/s; the first
   peak follows the wing's mass, the second its stiffness. The centre-body box's EI_out (x1.54 of
   the initial estimate) sets the third peak (23.1 rad/s, a mode with centre-body bending): at
@@ -44,8 +45,8 @@ components:
     elements: [18]
     lifting: {axis_chord_fraction: 0.375, cl_alpha: auto}
     stations:
-      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 3.5326e+8, ei_in: 3.0e+11, mass: 1279.28, cg_aft: 0.6, i_torsion: 2.6373e+4}
-      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 7.0650e+6, ei_in: 6.0e+9, mass: 244.82, cg_aft: 0.3, i_torsion: 370.72}
+      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 3.3474e+8, ei_in: 3.0e+11, mass: 1196.60, cg_aft: 0.6, i_torsion: 2.4669e+4}
+      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 6.6945e+6, ei_in: 6.0e+9, mass: 224.15, cg_aft: 0.3, i_torsion: 339.40}
 point_masses:
   - {name: cockpit,  at: [4.0, 0.0, 0.5],  mass: 4000.0, component: spine}
   - {name: systems,  at: [8.0, 0.0, 0.0], mass: 12000.0, component: spine}
@@ -67,7 +68,7 @@ aero:
   k: [0.0, 0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5]
   cd0: 0.010
   oswald: 0.85
-rfa: {method: minimum_state, n_lag: 8}
+rfa: {method: roger, n_lag: 10}  # each GAF column its own 10 lag terms: the state space passes its build check
 mass_cases:
   - {number: 1, fuel_fraction: 0.0}
   - {number: 2, fuel_fraction: 0.0625}
@@ -76,4 +77,4 @@ mass_cases:
   - {number: 5, fuel_fraction: 0.5}
   - {number: 6, fuel_fraction: 0.75}
   - {number: 7, fuel_fraction: 1.0}
-reduce_states: 30              # balanced SPA: 0.3-0.8 % error up to 30 rad/s (benchmarks/aero_results.json)
+reduce_states: 40              # the shipped plants: balanced SPA of all but the flight mechanics (docs/validation.md)

@@ -1,32 +1,31 @@
 # The paper's case study (sections 4-5, Tables A.2/A.3) on the built-in aircraft of the
 # aeroelastic chain (dzvload.aero, paper section 3: beam FE modes, Theodorsen strip GAFs,
-# minimum-state RFA, coupled state space, reduction).
+# Roger's RFA, coupled state space, reduction).
 #
 #   dzvload run studies/bwb_fem_pushpull.yaml      -> results/bwb_fem_pushpull/
 #
 # aircraft: {builtin: bwb_fem} reads the shipped plants dzvload/data/aircraft/bwb_fem/bwb_mc1..7.npz,
-# 32 states each (u, w, theta, q, 8 aerodynamic lag states, the 10 lowest elastic modes; the other
-# 84 modes residualised, exact at DC; within 0.9-1.3 % of the 200-state models up to 30 rad/s),
-# written by
+# 39-40 states each (u, w, theta, q and balanced states: the elastic modes above 150 rad/s
+# residualised, then a balanced singular perturbation of the other modes and the 980 aerodynamic
+# lag states of Roger's fit, exact at DC; the response of each plant within 3.4-3.9 % of the one
+# solved from its GAFs, docs/validation.md), written by
 #
-#   dzvload model build --reduce 32 --method modal --sas --out dzvload/data/aircraft/bwb_fem/bwb.npz
+#   dzvload model build --reduce 40 --sas --out dzvload/data/aircraft/bwb_fem/bwb.npz
 #
-# from dzvload/data/aircraft/bwb_fem.yaml (modal rather than the default balanced SPA, which is
-# more accurate (0.3-0.8 % at 30 states) but keeps fast poles, 600-5200 1/s, that would need
-# time steps of 0.1-0.8 ms;
-# tests/test_study_bwb_fem.py rebuilds mass case 4 and compares). The SAS gains and the static
+# from dzvload/data/aircraft/bwb_fem.yaml (tests/test_study_bwb_fem.py rebuilds mass case 4 and
+# compares). The SAS gains and the static
 # 1 g loads of each mass case come from the file's meta (a mass case given here with sas: or
 # static_loads: overrides them). Gains: dzvload.models.laws.design_sas_gains_full (the plants are
-# open-loop unstable in pitch, a real pole at +1.04..+1.47 1/s; the residualised short-period
+# open-loop unstable in pitch, a real pole at +0.98..+1.43 1/s; the residualised short-period
 # design does not stabilise them): the smallest (k_alpha, k_q) for which every loop with gain
 # x0.5, x1, x2 (6 dB gain margin each way) and an ideal or 0.05 s actuator is stable and its
 # flight-band poles, the first wing mode included, decay at >= 0.25 1/s. The lower gain margin
 # (-6.02 dB) binds at the light mass cases, where alpha feedback alone meets the decay; with fuel
 # the first wing mode comes down towards the short period (7 rad/s closed loop) and pitch
-# damping k_q enters (0.62 s at MC6, 1.24 s at MC7). Loads: the flexible 1 g trim (force
+# damping k_q enters (0.26 s at MC6, 0.81 s at MC7). Loads: the flexible 1 g trim (force
 # summation, section 3.1).
 # Same controllers, actuator, manoeuvre and metrics as nacre_bwb_pushpull.yaml; time step 1 ms
-# (the surrogate study's 5 ms is too long for this loop's fastest pole, 140-231 1/s).
+# (this loop's fastest pole, 309-466 1/s, needs |lambda| dt <= 0.5: the surrogate study's 5 ms is too long).
 # Units: SI, except fields ending in _deg / _deg_s. omega is always rad/s.
 
 name: bwb_fem_pushpull

@@ -7,7 +7,7 @@
 # 64 Latin-hypercube draws x 7 mass cases x 7 controllers = 3136 cases at dt 1 ms; Parquet results
 # in OUTPUT/results/, the robustness report in OUTPUT/robustness/. `dzvload run` on this file runs
 # the nominal study only. The mode is moved in the open-loop plant (plant.modes[0]: the first of
-# the plant's elastic_states, the 5.0-6.0 rad/s wing mode), so the SAS loop closes around the
+# the plant's elastic_states, the 4.9-6.2 rad/s wing mode), so the SAS loop closes around the
 # detuned aircraft. Same draws as nacre_bwb_robustness.yaml: N(1, 0.05) on the frequency (a 5 %
 # model error in the mode the shaper cancels), U(0.5, 1.5) on the damping.
 # Units: SI, except fields ending in _deg / _deg_s. omega is always rad/s.
