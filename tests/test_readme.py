@@ -73,7 +73,7 @@ ROOT = README.parent
 
 #: README commands that take long (prefix -> why); each runs in a slow test of its own group.
 SLOW = {
-    "dzvload sweep": "three sweeps of 3136 cases as the README writes them (80 s, the surrogate's and a Dask resume)",
+    "dzvload sweep": "three sweeps of 3136 cases as the README writes them (70 s, the surrogate's and a Dask resume)",
     "dzvload tune": "differential evolution over 56 cases per candidate (about 20 s)",
     "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 4 min)",
     "dzvload model flutter": "p-k flutter of all seven mass cases over 61 speeds (about 30 s)",
