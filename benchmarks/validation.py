@@ -78,7 +78,7 @@ def bwb_rows(rfa_update: dict | None = None, reduce_states: int | None = None):
     from dzvload.aero import config as cfgmod
     from dzvload.aero.aircraft import build_aircraft
     from dzvload.aero.pipeline import build_case
-    from dzvload.aero.verify import flutter_comparison, response_comparison
+    from dzvload.aero.verify import exact_response, flutter_comparison, response_errors, response_grid
     from dzvload.blas import single_thread
 
     cfg = cfgmod.load()
@@ -91,8 +91,10 @@ def bwb_rows(rfa_update: dict | None = None, reduce_states: int | None = None):
             t0 = time.perf_counter()
             m = build_case(ac, case, reduce_states)
             dt = time.perf_counter() - t0
-            resp = response_comparison(ac, m)
-            red = response_comparison(ac, m, reduced=True) if reduce_states else None
+            w = response_grid()
+            exact = exact_response(ac, m, w)
+            resp = response_errors(exact, w, m.full)
+            red = response_errors(exact, w, m.reduced.model) if reduce_states else None
             wide = flutter_comparison(ac, m, speeds=np.linspace(100.0, 700.0, 61))
             pk, ss = wide.first("pk"), wide.first("state_space")
             out.append({"case": case.number, "resp": resp, "red": red, "pk": pk, "ss": ss, "km": wide.k_method,

@@ -186,7 +186,7 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     t5 = time.perf_counter()
     red, err = None, {}
     if reduce_states is not None:
-        keep = kept_states(full, cfg.rfa.method)
+        keep = kept_states(full, fit.kind)
         if method == "modal":
             red = reduce_modal(full, reduce_states)
         else:
@@ -203,12 +203,12 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     return MassCaseModel(case, modal, tr, gaf, fit, load_fit, ferr, lerr, full, red, err, timings)
 
 
-def kept_states(full, rfa_method: str) -> list[str]:
+def kept_states(full, fit_kind: str) -> list[str]:
     """States a balanced reduction keeps unchanged: the flight mechanics, and the lag states of a
     minimum-state fit (a few lags shared by all modes). A Roger fit's lags (n_lag per column,
     hundreds of states) are reduced with the elastic block they belong to.
     """
-    if rfa_method == "roger":
+    if fit_kind == "roger":
         return [s for s in full.states if not s.startswith(("xi", "lag"))]
     return [s for s in full.states if not s.startswith("xi")]
 

@@ -225,16 +225,14 @@ def exact_response(ac, m, w) -> np.ndarray:
     return out
 
 
-def response_comparison(ac, m, band=RESPONSE_BAND, outputs=RESPONSE_OUTPUTS, reduced: bool = False) -> dict[str, float]:
-    """Per output: ``max_w |G_ss - G_gaf| / max_w |G_gaf|`` of the built state space.
+def response_grid(band=RESPONSE_BAND) -> np.ndarray:
+    """The comparison's frequencies [rad/s]: ``band`` = (low, high, count), log spaced."""
+    return np.geomspace(band[0], band[1], int(band[2]))
 
-    ``G_gaf`` from :func:`exact_response`; ``band`` = (low, high [rad/s], count). The state
-    space is the full one (``m.full``) or, with ``reduced``, the reduced model a build writes
-    (``m.reduced.model``): its difference holds the fit's and the reduction's together.
-    """
-    w = np.geomspace(band[0], band[1], int(band[2]))
-    exact = exact_response(ac, m, w)
-    plant = m.reduced.model if reduced else m.full
+
+def response_errors(exact: np.ndarray, w, plant, outputs=RESPONSE_OUTPUTS) -> dict[str, float]:
+    """Per output: ``max_w |G_ss - G_gaf| / max_w |G_gaf|`` of ``plant`` against ``exact``
+    (:func:`exact_response` on the frequencies ``w``)."""
     ss = coupled.freqresp(plant.A, plant.B, plant.C, plant.D, w)[:, :, 0]
     err = {}
     for name in outputs:

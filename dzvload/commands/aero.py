@@ -140,7 +140,9 @@ def build_check(ac, m) -> dict:
     the full state space."""
     from dzvload.aero import verify
 
-    resp = verify.response_comparison(ac, m)
+    w = verify.response_grid()
+    exact = verify.exact_response(ac, m, w)      # once, for the full and the reduced model
+    resp = verify.response_errors(exact, w, m.full)
     worst = max(resp, key=resp.get)
     fc = verify.flutter_comparison(ac, m)
     fl = flutter_summary(fc)
@@ -151,7 +153,7 @@ def build_check(ac, m) -> dict:
     out = {"response_error": {k: round(v, 6) for k, v in resp.items()}, "response_error_max": round(resp[worst], 6),
            "response_error_worst_output": worst}
     if m.reduced is not None:
-        red = verify.response_comparison(ac, m, reduced=True)
+        red = verify.response_errors(exact, w, m.reduced.model)
         rw = max(red, key=red.get)
         out.update(reduced_response_error={k: round(v, 6) for k, v in red.items()},
                    reduced_response_error_max=round(red[rw], 6), reduced_response_error_worst_output=rw)

@@ -473,6 +473,9 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
     out.append('<nav><a href="#verdict">Verdict</a><a href="#tables">Tables</a><a href="#figures">Figures</a>'
                f'<a href="#claims">Claims</a>{extra}<a href="#inputs">Inputs</a><a href="#manifest">Manifest</a></nav>')
 
+    basis = study["metrics"].get("peak") if isinstance(study.get("metrics"), dict) else None
+    peak_metric = peak_metric_of(basis)
+
     # verdict
     out.append('<h2 id="verdict">Verdict</h2>')
     if df is None:
@@ -481,17 +484,14 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
         legend = " ".join(f"{_chip(colors.get(c))}{_e(c)}" for c in controllers)
         out.append(f'<p class="note">Controllers: {legend}. '
                    f"Mass cases: {', '.join(_e(m) for m in mass_cases)}.</p>")
-        met = study.get("metrics") if isinstance(study.get("metrics"), dict) else {}
-        peak_metric = peak_metric_of(met.get("peak"))
         out.append(verdict_html(df, mass_cases, controllers, colors, peak_metric))
 
     # tables
     out.append('<h2 id="tables">Reduction tables (the paper\'s Tables A.2 and A.3)</h2>')
     peak_caption = "Table A.2 equivalent: reduction of the peak load, Eq. 26 [%]"
-    basis = study["metrics"].get("peak") if isinstance(study.get("metrics"), dict) else None
     if basis == "total":
         peak_caption = "Table A.2 equivalent: reduction of the peak total load (static 1 g load added), Eq. 26 [%]"
-    for fname, caption in ((f"{peak_metric_of(basis)}.csv", peak_caption),
+    for fname, caption in ((f"{peak_metric}.csv", peak_caption),
                            ("absorbed_reduction.csv", "Table A.3 equivalent: reduction of the total absorbed load, "
                                                       "Eq. 27 [%]")):
         path = root / fname

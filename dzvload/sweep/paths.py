@@ -52,6 +52,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from dzvload.errors import InputError, ModelError
+from dzvload.models.statespace import LIGHT_ZETA
 
 #: Keys that name a list element, tried in this order (controllers have a label, mass cases an id).
 _NAME_KEYS = ("label", "name", "id")
@@ -306,8 +307,6 @@ def elastic_modes(a: np.ndarray, elastic: np.ndarray, w: np.ndarray | None = Non
     list of ElasticMode
         By increasing natural frequency; indices refer to ``eig(a)``.
     """
-    from dzvload.models.statespace import LIGHT_ZETA
-
     a = np.asarray(a, dtype=float)
     if w is None or v is None:
         w, v = np.linalg.eig(a)
