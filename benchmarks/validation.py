@@ -21,6 +21,9 @@ REDUCE_STATES = 40
 sys.path.insert(0, str(ROOT / "tests"))   # the Goland wing's beam model lives beside the tests
 
 from goland import dlm_gafs, goland_wing, strip_gafs  # noqa: E402
+from hale import PUBLISHED as HALE_PUBLISHED  # noqa: E402
+from hale import RHO as HALE_RHO  # noqa: E402
+from hale import hale_strip_gafs, hale_wing  # noqa: E402
 
 from dzvload.aero import coupled, rfa  # noqa: E402
 from dzvload.aero.flutter import (  # noqa: E402
@@ -45,7 +48,17 @@ def goland_gafs(method: str):
     return g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, q, g.b
 
 
-def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds):
+def hale_gafs(n_modes: int = 10):
+    """Mass, stiffness, tabulated k and strip-theory GAFs of the HALE wing's first clamped modes."""
+    g = hale_wing(32, n_modes)
+    ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
+    return g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, hale_strip_gafs(g, ks), g.b
+
+
+FITS = (("roger", 4), ("minimum-state", 6), ("minimum-state", 2))
+
+
+def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds, fits=FITS):
     """One table row per solution: speed, frequency and the error against the published point."""
     gaf = TabulatedGaf(ks, q)
     kk = np.geomspace(float(ks.max()), max(float(ks[ks > 0].min()), 0.05), 400)
@@ -56,7 +69,7 @@ def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds):
     n = m.shape[0]
     qc = np.concatenate([q, np.zeros((len(ks), n, 1))], axis=2)
     dc = np.r_[np.ones(n, bool), False]
-    for kind, n_lag in (("roger", 4), ("minimum-state", 6), ("minimum-state", 2)):
+    for kind, n_lag in fits:
         lags = rfa.default_lags(float(ks.max()), n_lag)
         fit = (rfa.roger_fit if kind == "roger" else rfa.minimum_state_fit)(ks, qc, lags, dc)
 
@@ -121,6 +134,10 @@ def main() -> None:
                         (137.0, 70.7), *goland_gafs("strip"), 1.225, speeds)
     table += flutter_row("Goland, doublet lattice 6 x 16", "SHARPy linear UVLM regression test: 166 m/s at rho 1.02",
                          (166.0, 70.0), *goland_gafs("dlm"), 1.02, speeds)
+    table += flutter_row("HALE wing, strip theory, 10 modes",
+                         "Patil, Hodges & Cesnik 2001, J. Aircraft 38(1): 32.21 m/s, 22.61 rad/s (20 km)",
+                         HALE_PUBLISHED, *hale_gafs(10), HALE_RHO, np.linspace(5.0, 60.0, 111),
+                         fits=(("roger", 6), ("roger", 10), ("minimum-state", 8)))
     ac, bwb = bwb_rows(reduce_states=REDUCE_STATES)
     _, ms = bwb_rows({"method": "minimum_state", "n_lag": 8})
     lines = [
@@ -136,6 +153,13 @@ def main() -> None:
         "GAFs (splines in k); the state spaces carry a rational fit of the same table (Eq. 10-12)",
         "and are solved by their eigenvalues at each speed. No structural damping.",
         "",
+        "The HALE wing of Patil, Hodges & Cesnik (2001; semispan 16 m, chord 1 m, elastic axis and CG",
+        "at mid-chord, 0.75 kg/m, 0.1 kg m, GJ 1e4, flatwise EI 2e4, chordwise EI 4e6 N m^2, 20 km,",
+        "0.0889 kg/m^3; the beam model in `tests/hale.py`): a slender wing whose flutter couples the",
+        "second bending mode with torsion, with its first ten clamped modes (the beam modes within",
+        "0.02 % of the closed forms, `tests/test_aero_flutter.py`). Their aerodynamics is Peters'",
+        "finite-state inflow, ours Theodorsen's.",
+        "",
         "| solution | reference | speed [m/s] | frequency [rad/s] | speed error | frequency error |",
         "|---|---|---|---|---|---|",
     ]
@@ -148,10 +172,13 @@ def main() -> None:
         "Roger's fit and a 6-lag minimum-state fit stay within 2 % of the p-k solution and a 2-lag",
         "minimum-state fit misses by 21 %; the doublet-lattice table (12 reduced frequencies from",
         "0.1 to 1.2, smoother) is fitted well even with 2 lags (`tests/test_aero_flutter.py` holds",
-        "the strip-theory figures as tests).",
+        "the strip-theory figures as tests). On the HALE wing with ten modes Roger's fit stays within",
+        "1 % of the p-k solution, and the minimum-state fit, good with the Goland wing's four modes and",
+        "with six modes here (+0.1 % with 8 lags), flutters about a quarter below it: the fit a",
+        "`dzvload model build` uses is checked against its own GAFs for that reason.",
         "",
         "Still to come: the BAH wing (Nastran Aeroelastic User's Guide), the AGARD 445.6 wing",
-        "(Yates 1987) and a Pazy or Goland-with-store case.",
+        "(Yates 1987).",
         "",
         "## The built-in aircraft against its own GAFs",
         "",

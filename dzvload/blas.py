@@ -20,7 +20,25 @@ from typing import Iterator
 #: engine's kernel threads (:func:`dzvload.sim.modal.threads`).
 THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "DZVLOAD_THREADS")
 
-_CONTROLLER: list = []  # threadpoolctl's controller, made on first use (its import inspects the libraries)
+_CONTROLLER: list = []  # (modules loaded when made, threadpoolctl's controller)
+
+
+def _controller():
+    """threadpoolctl's controller of every BLAS/OpenMP library loaded, made again when modules
+    were imported since (a library loaded after the controller was made would escape its limit).
+
+    scipy's own BLAS/LAPACK is loaded first: scipy.linalg imported lazily inside a limited block
+    would otherwise run on all cores there, and its results would depend on the core count."""
+    import sys
+
+    if "scipy.linalg" not in sys.modules:
+        import scipy.linalg  # noqa: F401
+    if not _CONTROLLER or _CONTROLLER[0][0] != len(sys.modules):
+        from threadpoolctl import ThreadpoolController
+
+        ctl = ThreadpoolController()
+        _CONTROLLER[:] = [(len(sys.modules), ctl)]
+    return _CONTROLLER[0][1]
 
 
 @contextlib.contextmanager
@@ -32,11 +50,7 @@ def single_thread(n: int = 0) -> Iterator[None]:
     n : int
         Order of the matrices handled inside (documentation; every order is limited).
     """
-    if not _CONTROLLER:
-        from threadpoolctl import ThreadpoolController
-
-        _CONTROLLER.append(ThreadpoolController())
-    limits = _CONTROLLER[0].limit(limits=1)
+    limits = _controller().limit(limits=1)
     try:
         yield
     finally:

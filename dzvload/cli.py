@@ -26,6 +26,7 @@ from dzvload.commands import plot as _plot_cmds
 from dzvload.commands import shaper as _shaper_cmds
 from dzvload.commands import study as _study_cmds
 from dzvload.commands import sweep as _sweep_cmds
+from dzvload.errors import Interrupted, signalled
 
 app = typer.Typer(
     name="dzvload",
@@ -61,17 +62,16 @@ for _mod in (_shaper_cmds, _model_cmds, _study_cmds, _plot_cmds, _sweep_cmds):
     _mod.register(app)
 
 
-class Interrupted(BaseException):
-    """SIGINT or SIGTERM, raised in the main thread so that every ``finally`` runs (temporary
-    files go). Not a KeyboardInterrupt: typer would turn that into a silent exit code."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
 def _on_signal(signum, frame):  # pragma: no cover - exercised by the fault tests in a subprocess
-    raise Interrupted(signum)
+    signalled(signum)
+
+
+def _unraisable(info) -> None:  # pragma: no cover - a signal during a finaliser, in a subprocess
+    """A signal's exception that Python could not raise (it came during a finaliser) is
+    noted already (:func:`dzvload.errors.signalled`) and raised at the next stage: no
+    traceback for it. Anything else goes to Python's own hook."""
+    if not isinstance(info.exc_value, Interrupted):
+        sys.__unraisablehook__(info)
 
 
 _INTERRUPTED = ("nothing of an unfinished run was written; a sweep keeps its finished chunks "
@@ -89,6 +89,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     if argv is None:  # the console script, not a call from Python
         signal.signal(signal.SIGTERM, _on_signal)
         signal.signal(signal.SIGINT, _on_signal)
+        sys.unraisablehook = _unraisable
     try:
         rv = app(args=args, standalone_mode=False, prog_name="dzvload")
     except DzvloadError as exc:

@@ -93,3 +93,32 @@ def _bounded(value: Any, depth: int, items: int = 6, text: int = 80) -> str:
     if isinstance(value, str) and len(value) > text:
         return repr(value[:text]) + "..."
     return repr(value)
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM, raised in the main thread so that every ``finally`` runs (temporary
+    files go). Not a KeyboardInterrupt: typer would turn that into a silent exit code."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+_PENDING: list[int] = []
+
+
+def signalled(signum: int) -> None:
+    """The command line's signal handler: note the signal, raise :class:`Interrupted`.
+
+    Python drops an exception raised while a weak-reference callback or a finaliser runs
+    (the import system runs such callbacks), so a signal can go unseen; the note stays, and
+    :func:`check_interrupted` raises it at the next point that writes results.
+    """
+    _PENDING.append(int(signum))
+    raise Interrupted(signum)
+
+
+def check_interrupted() -> None:
+    """Raise :class:`Interrupted` if a signal was noted (see :func:`signalled`) and not yet raised here."""
+    if _PENDING:
+        raise Interrupted(_PENDING[-1])

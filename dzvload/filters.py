@@ -160,20 +160,11 @@ class Filter:
 
     # -- time domain -----------------------------------------------------------------------
     def _ss(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """Controller canonical form of N/D (the realisation ``scipy.signal.tf2ss`` returns)."""
-        den = np.asarray(self.den, dtype=float)
-        num = np.zeros(den.size)
-        num[den.size - len(self.num):] = self.num
-        num, den = num / den[0], den / den[0]
-        n = den.size - 1
-        D = float(num[0])
-        A = np.zeros((n, n))
-        A[0, :] = -den[1:]
-        A[1:, :-1] = np.eye(n - 1)
-        B = np.zeros((n, 1))
-        B[0, 0] = 1.0
-        C = (num[1:] - D * den[1:])[None, :]
-        return A, B, C, D
+        """Controller canonical form of N/D (:func:`dzvload.sim.loop.canonical_form`)."""
+        from dzvload.sim.loop import canonical_form
+
+        A, B, C, D = canonical_form(self.num, self.den)
+        return A, B, C, float(D[0, 0])
 
     @staticmethod
     def _foh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -34,7 +34,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator
 
-from dzvload.errors import InputError, shown
+from dzvload.errors import InputError, check_interrupted, shown
 
 RUN_MANIFEST = "manifest.json"
 SWEEP_MANIFEST = "sweep.json"
@@ -241,6 +241,7 @@ def commit(target: Path, build: Callable[[Path], None], force: bool = False) -> 
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
         with _lock(tmp):  # this temporary directory is alive while it is locked
             build(tmp)
+            check_interrupted()  # a signal whose exception Python dropped stops the run here
             os.chmod(tmp, 0o755)
             with _lock(target.parent):
                 recover(target)

@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Annotated, Any, Literal, Optional, Union, get_args
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from dzvload.errors import InputError, shown
-from dzvload.sweepspec import SweepSpec
+from dzvload.sweepspec import SweepSpec, TradeoffSpec
 from dzvload.validation import Located, error_from_validation
 from dzvload.yamlio import parse_yaml
 
@@ -504,8 +504,20 @@ class Roles(_Model):
     notch: Optional[list[str]] = Field(None, description="Labels of notch filters (default: kind notch).")
 
 
+#: Figures of a study (:data:`dzvload.report.plots.FIGURES` has their captions), in drawing order.
+FigureName = Literal["design_graph", "plant_freqresp", "freqresp", "controllers", "loads", "total_absorbed",
+                     "rigid_body", "sensitivity", "reductions"]
+
+#: The figures ``dzvload run`` draws unless ``report.figures`` says otherwise: those of the
+#: study's results. ``dzvload plot DIR`` draws every figure; left out by default are the
+#: D^alpha ZV design graph (the same for every study; ``dzvload design-shaper`` draws it),
+#: the aircraft alone (each panel of ``freqresp`` has it as the SAS-only line) and the
+#: construction of Eq. 27.
+DEFAULT_FIGURES: tuple[str, ...] = ("freqresp", "controllers", "loads", "rigid_body", "sensitivity", "reductions")
+
+
 class ReportSpec(_Model):
-    """Options of report.md."""
+    """Options of report.md and report.html."""
 
     title: Optional[str] = Field(None, description="Title of report.md (default: the study name).")
     claims: bool = Field(True, description="Check the paper's claims C1-C6 (docs/paper-notes.md) on the results.")
@@ -513,6 +525,17 @@ class ReportSpec(_Model):
     mode_driven: Optional[list[str]] = Field(
         None, description="Loads taken as mode-driven in C2/C4 (default: the half of the loads with the largest oscillation index)."
     )
+    figures: list[FigureName] = Field(
+        list(DEFAULT_FIGURES), description=(
+            "Figures dzvload run draws (and report.html shows): 'all' or a list of names "
+            f"(default: {', '.join(DEFAULT_FIGURES)}; dzvload plot DIR draws every figure)."
+        )
+    )
+
+    @field_validator("figures", mode="before")
+    @classmethod
+    def _all_figures(cls, v: Any) -> Any:
+        return list(get_args(FigureName)) if v == "all" else v
 
 
 class Study(_Model):
@@ -535,6 +558,9 @@ class Study(_Model):
     report: ReportSpec = Field(default_factory=ReportSpec, description="Report options.")
     sweep: Optional[SweepSpec] = Field(
         None, description="Parameter sweep / Monte Carlo / tuning of this study (dzvload sweep, dzvload tune); ignored by dzvload run."
+    )
+    tradeoff: Optional[TradeoffSpec] = Field(
+        None, description="Load reduction against signal lag per family of designs (dzvload tradeoff); ignored by dzvload run."
     )
 
     @field_validator("loop", mode="before")

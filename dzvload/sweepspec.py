@@ -36,7 +36,7 @@ This module imports only pydantic at module level, so the study schema can impor
 from __future__ import annotations
 
 import re
-from typing import Literal, Optional
+from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -230,3 +230,97 @@ class SweepSpec(_Model):
         if self.chunk_points is not None and self.chunk_points % self.batch_points:
             raise ValueError(f"chunk_points ({self.chunk_points}) must be a multiple of batch_points ({self.batch_points})")
         return self
+
+
+class TradeoffGrid(_Model):
+    """``num`` equally spaced values from ``low`` to ``high`` (``low < high``), or ``geometric`` spacing."""
+
+    low: float = Field(description="First value (unit of the field).")
+    high: float = Field(description="Last value, above low (unit of the field).")
+    num: int = Field(ge=2, le=200, description="Number of values.")
+    geometric: bool = Field(False, description="Geometric spacing (numpy.geomspace; low > 0) instead of linear.")
+
+    @model_validator(mode="after")
+    def _increasing(self) -> "TradeoffGrid":
+        if not self.high > self.low:
+            raise ValueError(f"high = {self.high} must be above low = {self.low} (an empty or inverted range)")
+        if self.geometric and not self.low > 0:
+            raise ValueError(f"low = {self.low} must be > 0 for a geometric grid")
+        return self
+
+    def values(self) -> list[float]:
+        import numpy as np
+
+        f = np.geomspace if self.geometric else np.linspace
+        return [float(x) for x in f(self.low, self.high, self.num)]
+
+
+class TradeoffParameter(_Model):
+    """One design parameter of a family: a field of its controller and the values it takes."""
+
+    path: str = Field(description="Field of the family's controller: omega, zeta, params.order, params.q, params.alpha, stages[1].omega, ...")
+    values: Optional[list[float]] = Field(None, min_length=1, description="Explicit values (unit of the field).")
+    grid: Optional[TradeoffGrid] = Field(None, description="Equally (or geometrically) spaced values {low, high, num}.")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> "TradeoffParameter":
+        given = [k for k in ("values", "grid") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of values, grid (got {', '.join(given) or 'none'})")
+        return self
+
+    def all_values(self) -> list[float]:
+        return list(self.values) if self.values is not None else self.grid.values()
+
+
+class TradeoffFamily(_Model):
+    """A family of feed-forward designs: a controller and the parameters varied over it (full factorial)."""
+
+    name: str = Field(min_length=1, max_length=40, description="Name of the family in tables and figures (a file name too).")
+    controller: dict[str, Any] = Field(description=(
+        "The family's controller, as an entry of controllers (any feed-forward element; checked by dzvload "
+        "tradeoff with each design); its parameters are varied."))
+    parameters: list[TradeoffParameter] = Field(min_length=1, description="Varied fields of the controller (full factorial).")
+
+    @field_validator("name")
+    @classmethod
+    def _name_ok(cls, v: str) -> str:
+        bad = [ch for ch in v if not ch.isprintable() or ch in "/\\"]
+        if bad or v in (".", ".."):
+            raise ValueError("a name of printable characters without '/' or '\\', other than '.' and '..'")
+        return v
+
+
+class TradeoffSpec(_Model):
+    """Load reduction against signal lag, per family of feed-forward designs (``dzvload tradeoff``)."""
+
+    families: Optional[list[TradeoffFamily]] = Field(
+        None, min_length=1, description=(
+            "Families and their design ranges (default: Butterworth and Bessel by cut-off and order, notch by "
+            "frequency and Q, ZV, ZVD and EI by design frequency, D^alpha ZV by alpha and design frequency, around "
+            "the reference design's frequency; a two-mode cascade when the study has one)."
+        )
+    )
+    reference: Optional[str] = Field(
+        None, description="Label of the study controller whose lag sets the equal-lag table (default: DZV, else the first shaper)."
+    )
+    lag: Literal["delay_q", "delay_theta", "phase_delay"] = Field(
+        "phase_delay", description=(
+            "Lag measure of the fronts and the equal-lag table [s]: phase delay of the element at the short-period "
+            "frequency (default), or the response delay of q or theta against the SAS-only aircraft."
+        )
+    )
+    lags: Optional[list[Annotated[float, Field(gt=0.0)]]] = Field(
+        None, description="Further lags [s] of the equal-lag table (default: 0.5, 1.5 and 2 times the reference design's)."
+    )
+    chunk_points: int = Field(10, ge=1, description="Designs per chunk (the unit of parallel work and of resume).")
+
+    @field_validator("families")
+    @classmethod
+    def _names_unique(cls, v: Optional[list[TradeoffFamily]]) -> Optional[list[TradeoffFamily]]:
+        seen: dict[str, int] = {}
+        for i, f in enumerate(v or []):
+            if f.name in seen:
+                raise ValueError(f"families[{i}].name {f.name!r} is used by families[{seen[f.name]}] too: unique names")
+            seen[f.name] = i
+        return v

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 from goland import goland_wing, strip_gafs
+from hale import hale_strip_gafs, hale_wing
 from typer.testing import CliRunner
 
 from dzvload.aero import coupled, rfa
@@ -126,6 +127,68 @@ def test_goland_state_space_flutter_is_as_good_as_its_fit(goland, kind, n_lag, w
     v_ss = next(c.speed for c in crossings(ss) if c.kind == "flutter")
     err = abs(v_ss - v_pk) / v_pk
     assert err < within if within else err > 0.1
+
+
+# ------------------------------------------------------------------ the HALE wing of Patil, Hodges & Cesnik
+@pytest.fixture(scope="module")
+def hale():
+    """Mass, stiffness and strip-theory GAFs of its first ten clamped modes, tabulated in k."""
+    g = hale_wing(32, 10)
+    ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
+    return g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, hale_strip_gafs(g, ks), g.b
+
+
+def test_hale_modes_are_the_closed_forms(hale):
+    """Clamped uniform beam: flatwise (1.8751^2, 4.6941^2) sqrt(EI / m L^4), torsion (pi/2)
+    sqrt(GJ / I L^2), chordwise 1.8751^2 sqrt(EI_c / m L^4)."""
+    import hale as H
+
+    m, k, *_ = hale
+    w = np.sort(np.sqrt(np.diag(k) / np.diag(m)))
+    flat = np.array([1.87510407, 4.69409113]) ** 2 * math.sqrt(H.EI_FLAP / (H.MASS * H.LENGTH**4))
+    tors = 0.5 * math.pi * math.sqrt(H.GJ / (H.INERTIA * H.LENGTH**2))
+    chord = 1.87510407**2 * math.sqrt(H.EI_CHORD / (H.MASS * H.LENGTH**4))
+    np.testing.assert_allclose(w[:4], np.sort(np.r_[flat, tors, chord]), rtol=2e-4)
+
+
+def test_hale_flutter_on_the_gafs_is_the_published_point(hale):
+    """Patil, Hodges & Cesnik 2001: 32.21 m/s, 22.61 rad/s at 20 km (0.0889 kg/m^3); here
+    32.51 m/s, 22.39 rad/s (+0.9 %, -1.0 %: their inflow model is Peters', not Theodorsen's)."""
+    import hale as H
+
+    m, k, ks, q, b = hale
+    gaf = TabulatedGaf(ks, q)
+    lo = pk_method(m, np.zeros_like(m), k, gaf, np.linspace(5.0, 60.0, 111), H.RHO, b)
+    fl = next(c for c in crossings(lo) if c.kind == "flutter")
+    kk = np.geomspace(2.5, 0.02, 600)
+    ref = first_crossing(*k_method(m, k, gaf, kk, H.RHO, b), kk)
+    assert fl.speed == pytest.approx(ref.speed, rel=1e-3) and fl.omega == pytest.approx(ref.omega, rel=1e-3)
+    assert fl.speed == pytest.approx(H.PUBLISHED[0], rel=0.02)
+    assert fl.omega == pytest.approx(H.PUBLISHED[1], rel=0.02)
+
+
+@pytest.mark.parametrize("kind, n_lag, within", [("roger", 6, 0.02), ("roger", 10, 0.02), ("minimum-state", 8, None)])
+def test_hale_state_space_flutter_with_ten_modes(hale, kind, n_lag, within):
+    """With ten modes Roger's fit keeps the state space within 2 % of the GAFs' p-k solution
+    (-0.9 % with 6 lags, -0.1 % with 10, measured); an 8-lag minimum-state fit flutters 26 %
+    below it (it holds with six modes: +0.1 %): the weakness the build check exists for."""
+    import hale as H
+
+    m, k, ks, q, b = hale
+    n = m.shape[0]
+    qc = np.concatenate([q, np.zeros((len(ks), n, 1))], axis=2)
+    fit = (rfa.roger_fit if kind == "roger" else rfa.minimum_state_fit)(
+        ks, qc, rfa.default_lags(float(ks.max()), n_lag), np.r_[np.ones(n, bool), False])
+    speeds = np.linspace(5.0, 60.0, 111)
+    lo = pk_method(m, np.zeros_like(m), k, TabulatedGaf(ks, q), speeds, H.RHO, b)
+
+    def a_of(v):
+        return coupled.modal_state_space(np.diag(m), np.zeros(n), np.diag(k), fit, 0.5 * H.RHO * v * v, v, b)[0]
+
+    v_pk = next(c.speed for c in crossings(lo) if c.kind == "flutter")
+    v_ss = next(c.speed for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
+    err = abs(v_ss - v_pk) / v_pk
+    assert err < within if within else err > 0.2
 
 
 def test_a_mode_without_aerodynamic_force_has_no_flutter_point(goland):

@@ -136,3 +136,27 @@ def test_chain_rom_independent_of_blas_threads(mc4):
             with threadpoolctl.threadpool_limits(threads):
                 g.append(freqresp(*_abcd(reduce_keep(full, keep, n, "spa").model), W_BAND)[:, :, 0])
         assert np.max(np.abs(g[0] - g[1]) / peak) < 1e-6, n
+
+
+def test_single_thread_limits_every_blas_library_even_one_loaded_later():
+    """scipy's BLAS (loaded with scipy.linalg) and numpy's are both held to one thread inside
+    ``single_thread``, in a fresh process where scipy.linalg was not imported before; else a
+    lazy import inside a limited block runs on all cores and results depend on the core count."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from dzvload.blas import single_thread\n"
+        "assert 'scipy.linalg' not in sys.modules\n"
+        "with single_thread():\n"
+        "    import scipy.linalg\n"
+        "    from threadpoolctl import threadpool_info\n"
+        "    libs = [i for i in threadpool_info() if i.get('user_api') == 'blas']\n"
+        "    print(len(libs), sorted({i['num_threads'] for i in libs}))\n"
+    )
+    env = {k: v for k, v in __import__("os").environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert out.returncode == 0, out.stderr
+    n, threads = out.stdout.split(" ", 1)
+    assert int(n) >= 1 and threads.strip() == "[1]", out.stdout

@@ -154,7 +154,7 @@ LAYERS = [
     {"study", "sweepspec"},
     {"sim", "shapers", "filters", "maneuvers", "metrics", "fatigue", "handling", "piecewise"},
     {"models", "aero"},
-    {"errors", "validation", "yamlio", "outputs", "blas", "digests"},
+    {"errors", "validation", "yamlio", "outputs", "blas", "digests", "guard"},
     {""},
 ]
 

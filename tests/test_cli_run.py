@@ -122,3 +122,40 @@ def test_subprocess_schema_is_the_console_entry_point():
     r = subprocess.run([sys.executable, "-m", "dzvload.cli", "schema"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stderr == ""
     assert json.loads(r.stdout)["additionalProperties"] is False
+
+
+def _in_a_terminal(args, cwd) -> tuple[int, str]:
+    """Run the console script on a pseudo-terminal; its exit code and everything it wrote."""
+    import pty
+
+    master, slave = pty.openpty()
+    env = dict(os.environ, TERM="xterm-256color", COLUMNS="100")
+    exe = [sys.executable, "-c", "from dzvload.cli import main; import sys; sys.argv[0] = 'dzvload'; main()"]
+    proc = subprocess.Popen(exe + [str(a) for a in args], stdin=slave, stdout=slave, stderr=slave, cwd=cwd, env=env)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 1 << 16)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.wait(timeout=120), b"".join(chunks).decode("utf-8", "replace")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a pseudo-terminal (pty)")
+def test_a_run_on_a_terminal_shows_its_stages_and_quiet_shows_nothing(tmp_path):
+    d = dict(STUDY, simulation={"duration_s": 20.0, "dt_s": 0.005})
+    study = tmp_path / "s.yaml"
+    study.write_text(yaml.safe_dump(d, sort_keys=False))
+    code, shown = _in_a_terminal(["run", study, "-o", tmp_path / "a"], tmp_path)
+    assert code == 0, shown
+    # the stage bar and the figures' bar (drawn for over a second), then the summary
+    assert "simulate 2 cases" in shown or "metrics" in shown, shown
+    assert "draw 6 figures" in shown and "\u2501" in shown, shown
+    assert "Peak" in shown or "peak" in shown
+    code, shown = _in_a_terminal(["run", study, "-o", tmp_path / "b", "--quiet"], tmp_path)
+    assert code == 0 and shown == "", shown

@@ -312,6 +312,67 @@ def test_an_interrupt_says_so_and_leaves_nothing(tmp_path, sig, code, word):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]
 
 
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
+@pytest.mark.parametrize("sig, code, word, group", [
+    (signal.SIGINT, 130, "interrupted (SIGINT)", True),     # Ctrl-C: the terminal signals the whole group
+    (signal.SIGTERM, 143, "terminated (SIGTERM)", False),   # a job runner signals the parent only
+    pytest.param(signal.SIGKILL, -9, "", False, marks=pytest.mark.slow(reason="a second run up to its figures")),
+])
+def test_an_interrupt_while_figures_are_drawn(tmp_path, sig, code, word, group):
+    """A signal while the figures are drawn in worker processes: the usual exit and message,
+    nothing written, no worker left (SIGKILL: the workers die with their parent)."""
+    study = _study(tmp_path, simulation={"duration_s": 20.0, "dt_s": 0.005}, report={"figures": "all"})
+    proc = _console(["run", study, "-o", tmp_path / "out"], cwd=tmp_path, start_new_session=True)
+    sid = os.getsid(proc.pid)
+    deadline = time.time() + 90
+    while time.time() < deadline and proc.poll() is None and not (
+            list(tmp_path.glob(".out.tmp-*/figures")) and len(_session_processes(sid)) >= 2):
+        time.sleep(0.02)
+    time.sleep(0.3)
+    assert proc.poll() is None, "the run ended before its figures were drawn"
+    assert len(_session_processes(sid)) >= 2, "no worker process draws"
+    (os.killpg if group else os.kill)(proc.pid, sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    deadline = time.time() + 10
+    while time.time() < deadline and _session_processes(sid):
+        time.sleep(0.1)
+    left = _session_processes(sid)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"processes outlived the run: {left}"
+    if sig != signal.SIGKILL:
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert lines[-1].startswith(f"{word}: nothing of an unfinished run was written"), err
+        assert "Traceback" not in err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]
+
+
+def test_a_signal_python_drops_is_raised_before_anything_is_written(tmp_path):
+    """A signal whose exception comes while a finaliser runs (the import system runs weak
+    reference callbacks) is dropped by Python; it is noted, shows no traceback, and is raised
+    at the next stage or before the results are swapped in."""
+    code = (
+        "import sys, weakref\n"
+        "from pathlib import Path\n"
+        "from dzvload import cli, errors, outputs\n"
+        "sys.unraisablehook = cli._unraisable\n"
+        "class O: pass\n"
+        "o = O(); r = weakref.ref(o, lambda _: errors.signalled(15))\n"
+        "del o\n"
+        "print('dropped, still running')\n"
+        "try:\n"
+        "    outputs.commit(Path(sys.argv[1]), lambda tmp: (tmp / 'metrics.csv').write_text('x'))\n"
+        "except errors.Interrupted as exc:\n"
+        "    print('raised', exc.signum)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.stdout.split("\n")[:2] == ["dropped, still running", "raised 15"], proc.stdout + proc.stderr
+    assert proc.stderr == ""
+    assert list(tmp_path.iterdir()) == []
+
+
 # ------------------------------------------------------------------ names
 @pytest.mark.parametrize("label, fragment", [
     ("a\x00b", "printable characters (U+0000"), (".", "other than '.' and '..'"), ("..", "other than '.' and '..'"),

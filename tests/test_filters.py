@@ -199,3 +199,36 @@ def test_uniform_grid_fast_path_matches_scipy_lsim(make):
     _, y_ref, _ = scipy.signal.lsim((f.num, f.den), u - u[0], t)
     y_ref = y_ref + f.dc_gain * u[0]
     assert np.max(np.abs(y - y_ref)) <= 1e-9 * np.max(np.abs(y_ref))
+
+
+@given(st.integers(1, 6), st.integers(0, 6), st.integers(0, 2**32 - 1))
+@settings(max_examples=60, deadline=None)
+def test_canonical_form_realises_the_transfer_function(n, m, seed):
+    # the loop's realisation of a prefilter against N(s)/D(s) evaluated directly, and
+    # against scipy.signal.tf2ss's realisation (a second method) at the same points
+    from scipy.signal import tf2ss
+
+    from dzvload.sim.loop import canonical_form
+
+    m = min(m, n)
+    rng = np.random.default_rng(seed)
+    den, num = rng.normal(size=n + 1), rng.normal(size=m + 1)
+    den[0] = np.sign(den[0]) * (0.5 + abs(den[0]))
+    A, B, C, D = canonical_form(num, den)
+    assert A.shape == (n, n) and B.shape == (n, 1) and C.shape == (1, n) and D.shape == (1, 1)
+    As, Bs, Cs, Ds = tf2ss(num, den)
+    for s in (0.3j, 1.0 + 2.0j, -0.7 + 5.0j):
+        h = (C @ np.linalg.solve(s * np.eye(n) - A, B))[0, 0] + D[0, 0]
+        hs = (Cs @ np.linalg.solve(s * np.eye(n) - As, Bs))[0, 0] + Ds[0, 0]
+        exact = np.polyval(num, s) / np.polyval(den, s)
+        assert abs(h - exact) <= 1e-9 * max(1.0, abs(exact))
+        assert abs(h - hs) <= 1e-9 * max(1.0, abs(exact))
+
+
+def test_canonical_form_of_a_constant_has_no_state():
+    from dzvload.sim.loop import canonical_form
+
+    A, B, C, D = canonical_form([3.0], [1.5])
+    assert A.shape == (0, 0) and B.shape == (0, 1) and C.shape == (1, 0) and D[0, 0] == 2.0
+    with pytest.raises(InputError):
+        canonical_form([1.0, 2.0, 3.0], [1.0, 1.0])

@@ -52,16 +52,68 @@ def synthetic(tmp_path_factory):
     return write_synthetic_results(tmp_path_factory.mktemp("synthetic") / "run")
 
 
-def test_the_run_draws_every_figure_and_the_report(run):
+def test_the_run_draws_the_study_figures_and_names_the_others(run):
+    from typing import get_args
+
+    from dzvload.study import DEFAULT_FIGURES, FigureName
+
     names = sorted(p.name for p in (run / "figures").iterdir())
-    load = plots.most_oscillatory_load(reading.load_results(run), "4", "none")
     assert names == sorted([
+        "freqresp.png", "controllers.png", "loads_mc1.png", "loads_mc4.png", "rigid_body_mc4.png",
+        "sensitivity.png", "reductions.png",
+    ])
+    page = (run / "report.html").read_text(encoding="utf-8")
+    assert "not drawn:" not in page and page.count("<figure") == len(names)
+    left_out = [n for n in plots.FIGURES if n not in DEFAULT_FIGURES]
+    assert left_out == ["design_graph", "plant_freqresp", "total_absorbed"]
+    for name in left_out:
+        assert f"<li><code>{name}</code>" in page
+    assert list(DEFAULT_FIGURES) == [n for n in plots.FIGURES if n in DEFAULT_FIGURES]  # drawing order
+    assert list(get_args(FigureName)) == list(plots.FIGURES)
+
+
+def test_plot_draws_every_figure_in_parallel_as_in_series(run, tmp_path):
+    # `dzvload plot DIR` draws all figures; forked workers give the bytes of a serial draw
+    import shutil
+
+    load = plots.most_oscillatory_load(reading.load_results(run), "4", "none")
+    every = sorted([
         "design_graph.png", "plant_freqresp.png", "freqresp.png", "controllers.png", "loads_mc1.png",
         "loads_mc4.png", f"total_absorbed_{load}_mc4.png", "rigid_body_mc4.png", "sensitivity.png",
         "reductions.png",
     ])
-    page = (run / "report.html").read_text(encoding="utf-8")
-    assert "not drawn" not in page and page.count("<figure") == len(names)
+    got = {}
+    for workers in (1, 2):
+        d = tmp_path / f"w{workers}"
+        shutil.copytree(run, d)
+        plots.draw_all(d, workers=workers)
+        assert sorted(p.name for p in (d / "figures").iterdir()) == every
+        page = (d / "report.html").read_text(encoding="utf-8")
+        assert "Not drawn by this run" not in page and page.count("<figure") == len(every)
+        got[workers] = {p.name: p.read_bytes() for p in (d / "figures").iterdir()}
+        got[workers]["report.html"] = page.replace(str(d), "DIR").encode()
+    assert got[1] == got[2]
+
+
+def test_report_figures_all_and_bad_names(tmp_path):
+    from dzvload.commands.study import run_study
+    from dzvload.errors import DzvloadError
+
+    study = tmp_path / "s.yaml"
+    short = MINI_STUDY.replace("duration_s: 8.0", "duration_s: 3.0").replace("mass_cases: [{id: 1}, {id: 4}]",
+                                                                            "mass_cases: [{id: 4}]")
+    study.write_text(short + "report: {figures: [reductions, rigid_body]}\n", encoding="utf-8")
+    assert run_study(str(study), str(tmp_path / "r"), quiet=True) == 0
+    assert sorted(p.name for p in (tmp_path / "r" / "figures").iterdir()) == ["reductions.png", "rigid_body_mc4.png"]
+    study.write_text(short + "report: {figures: [reductions, loadz]}\n", encoding="utf-8")
+    with pytest.raises(DzvloadError) as exc:
+        run_study(str(study), str(tmp_path / "r2"), quiet=True)
+    assert "report.figures[1]" in str(exc.value) and "loadz" in str(exc.value) and "rigid_body" in str(exc.value)
+    assert not (tmp_path / "r2").exists()
+    study.write_text(short + "report: {figures: all}\n", encoding="utf-8")
+    assert run_study(str(study), str(tmp_path / "r3"), quiet=True) == 0
+    assert len(list((tmp_path / "r3" / "figures").iterdir())) == len(plots.FIGURES)
+    assert "Not drawn by this run" not in (tmp_path / "r3" / "report.html").read_text(encoding="utf-8")
 
 
 def test_freqresp_lines_are_plant_times_element_second_method(run):

@@ -77,6 +77,7 @@ SLOW = {
     "dzvload tune": "differential evolution over 56 cases per candidate (about 20 s)",
     "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 4 min)",
     "dzvload model flutter": "p-k flutter of all seven mass cases over 61 speeds (about 30 s)",
+    "dzvload tradeoff": "120 designs of eight families on the seven mass cases of the built-in aircraft (about 40 s)",
 }
 #: Commands another test runs (they need files an earlier README block writes).
 ELSEWHERE = {"dzvload run my_study.yaml -o results/mine": "test_own_aircraft_example_runs_verbatim"}

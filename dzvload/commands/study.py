@@ -48,7 +48,7 @@ def run_study(
     import time
 
     from dzvload import outputs
-    from dzvload.errors import InputError
+    from dzvload.errors import InputError, check_interrupted
 
     if not rtol >= 0 or not atol >= 0:
         raise InputError("--rtol/--atol", (rtol, atol), "", message=f"--rtol/--atol: {rtol}, {atol} - tolerances >= 0")
@@ -68,6 +68,7 @@ def run_study(
     progress = _progress(quiet)
     stages = ["resolve", "simulate", "metrics", "write"]
     task = None
+    figures_task: list = []
     if progress is not None:
         progress.start()
         task = progress.add_task("resolve", total=len(stages))
@@ -81,6 +82,7 @@ def run_study(
         clock = {"stage": None, "t": time.perf_counter()}
 
         def on_stage(name: str) -> None:
+            check_interrupted()
             now = time.perf_counter()
             if clock["stage"] is not None:
                 timings[clock["stage"]] = now - clock["t"]
@@ -89,10 +91,19 @@ def run_study(
                 label = f"simulate {res.n_cases} cases" if name == "simulate" else name
                 progress.update(task, advance=1, description=label)
 
+        def on_figure(done: int, total: int) -> None:
+            if progress is None:
+                return
+            if not figures_task:
+                progress.update(task, advance=1, description="write")
+                figures_task.append(progress.add_task(f"draw {total} figures", total=total))
+            progress.update(figures_task[0], completed=done)
+
         out, rows = runner.run(res, progress=on_stage)
         on_stage("write")
-        write_results(res, out, rows, target, path, text, plots=plots, timings=timings, force=force)
-        if progress is not None:
+        write_results(res, out, rows, target, path, text, plots=plots, timings=timings, force=force,
+                      plot_progress=on_figure)
+        if progress is not None and not figures_task:
             progress.update(task, advance=1)
     finally:
         if progress is not None:

@@ -163,8 +163,73 @@ def tune_command(
     return 0
 
 
+def tradeoff_command(
+    study: Path,
+    output: Path,
+    jobs: Optional[int] = None,
+    workers: Optional[int] = None,
+    scheduler: Optional[str] = None,
+    scheduler_file: Optional[str] = None,
+    overwrite: bool = False,
+    quiet: bool = False,
+) -> int:
+    """Run or resume a trade-off (load reduction against lag per family). Returns the exit code."""
+    import contextlib
+    import time
+
+    from dzvload.errors import InputError
+    from dzvload.study import load_study
+    from dzvload.sweep import execute
+    from dzvload.sweep import tradeoff as T
+
+    if jobs is not None and jobs < 1:
+        raise InputError("--jobs", jobs, "at least 1")
+    dask = any(x is not None for x in (workers, scheduler, scheduler_file))
+    if dask and jobs is not None:
+        raise InputError("--jobs", jobs, "local runs only (not with --workers/--scheduler/--scheduler-file)")
+    t0 = time.perf_counter()
+    st, _ = load_study(study)
+    if Path(output).exists() and not overwrite:
+        T.check_tradeoff_dir(Path(output))
+    tp = T.plan(st, study.resolve().parent)
+    echo = (lambda *a, **k: None) if quiet else typer.echo
+    n_mc = len(tp.designs.nominal.mass_cases)
+    echo(f"tradeoff: {len(tp.families)} families, {tp.n_designs} designs x {n_mc} mass cases "
+         f"(+ the study's {len(st.controllers) - 1} designs); lag: {tp.spec.lag}, reference {tp.reference}")
+
+    def on_chunk(i: int, chunk: int, done: int, total: int) -> None:
+        if not quiet:
+            name = tp.families[i].name if i < len(tp.families) else "the study's designs"
+            typer.echo(f"  {name}: chunk {chunk} written ({done}/{total})", err=True)
+
+    ctx = execute.dask_client(scheduler, scheduler_file, workers) if dask else contextlib.nullcontext(None)
+    with ctx as client:
+        result = T.run(tp, output, jobs=jobs, client=client, overwrite=overwrite, on_chunk=on_chunk)
+    computed = sum(len(s.computed) for s in result["summaries"])
+    skipped = sum(len(s.skipped) for s in result["summaries"])
+    echo(f"done in {time.perf_counter() - t0:.1f} s: {computed} chunks computed, {skipped} already complete")
+    echo(f"written: {', '.join(sorted(result['written']))} in {output}")
+    for c in result["claims"]:
+        echo(f"  {c['claim']} ({c['family']}, at the lag of {tp.reference}): {c['verdict']}")
+    return 0
+
+
 def register(app: typer.Typer) -> None:
-    """Add the ``sweep`` and ``tune`` commands to *app*."""
+    """Add the ``sweep``, ``tune`` and ``tradeoff`` commands to *app*."""
+
+    @app.command("tradeoff")
+    def tradeoff(
+        study: Path = typer.Argument(..., metavar="STUDY", help="Study YAML file (its tradeoff section, or the defaults)."),
+        output: Path = typer.Option(..., "--output", "-o", metavar="DIR", help="Output directory (resumed if it holds the same trade-off)."),
+        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", metavar="N", help="Local worker processes (default: all cores; 1: in this process)."),
+        workers: Optional[int] = typer.Option(None, "--workers", metavar="N", help="Start a Dask LocalCluster with N worker processes."),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://HOST:8786."),
+        scheduler_file: Optional[str] = typer.Option(None, "--scheduler-file", metavar="FILE", help="Dask scheduler file."),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace a different trade-off's results in --output."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+    ) -> None:
+        """Load reduction against signal lag, each feed-forward family at its best (fronts, equal-lag tables)."""
+        raise typer.Exit(tradeoff_command(study, output, jobs, workers, scheduler, scheduler_file, overwrite, quiet))
 
     @app.command("sweep")
     def sweep(

@@ -104,26 +104,27 @@ def save_figure(fig, path: Path, fmt: str) -> Path:
     fmt : str
         ``png``, ``svg`` or ``pdf``.
     """
+
+    target = path.with_suffix(f".{fmt}")
+    target.write_bytes(figure_bytes(fig, fmt))
+    return target
+
+
+def figure_bytes(fig, fmt: str) -> bytes:
+    """The figure's file in format *fmt* (``png``, ``svg``, ``pdf``) with fixed metadata."""
     import matplotlib
 
     if fmt not in FORMATS:
         raise InputError("--format", fmt, f"one of {', '.join(FORMATS)}")
-    target = path.with_suffix(f".{fmt}")
     buf = io.BytesIO()
     with matplotlib.rc_context(RC):
         fig.savefig(buf, format=fmt, metadata=_SAVE_METADATA[fmt], dpi=_DPI)
-    target.write_bytes(buf.getvalue())
-    return target
+    return buf.getvalue()
 
 
 def figure_png_bytes(fig) -> bytes:
     """The figure as PNG bytes with fixed metadata (for embedding in the HTML report)."""
-    import matplotlib
-
-    buf = io.BytesIO()
-    with matplotlib.rc_context(RC):
-        fig.savefig(buf, format="png", metadata=_SAVE_METADATA["png"], dpi=_DPI)
-    return buf.getvalue()
+    return figure_bytes(fig, "png")
 
 
 def to_db(h: np.ndarray) -> np.ndarray:

@@ -412,7 +412,8 @@ def inputs_html(resolved: Mapping[str, Any], describe, root: Path | None = None,
 
 # --------------------------------------------------------------------------- page
 def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, str],
-                      colors: Mapping[str, str], reference: str, describe) -> str:
+                      colors: Mapping[str, str], reference: str, describe,
+                      left_out: Mapping[str, str] | None = None) -> str:
     """The HTML text of report.html (see the module docstring).
 
     Parameters
@@ -429,6 +430,8 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
         The SAS-only controller.
     describe : callable
         ``describe(label, description) -> legend text`` (from the plots module).
+    left_out : mapping, optional
+        ``{figure name: caption}`` of figures the study does not draw (``report.figures``).
     """
     from dzvload.report.tables import read_metrics_csv
 
@@ -508,6 +511,12 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
                    f"<figcaption>Figure {i}. {_e(d.caption)}</figcaption></figure>")
     for name, reason in skipped.items():
         out.append(f'<p class="note">Figure <code>{_e(name)}</code> not drawn: {_e(reason)}.</p>')
+    if left_out:
+        items = "".join(f"<li><code>{_e(n)}</code>: {_e(c)}</li>" for n, c in left_out.items())
+        out.append('<p class="note">Not drawn by this run (the study\'s <code>report.figures</code>); '
+                   "<code>dzvload plot RESULTS_DIR</code> draws every figure into this report, "
+                   "<code>dzvload plot RESULTS_DIR --figure NAME</code> one of them:</p>"
+                   f'<ul class="note">{items}</ul>')
 
     # claims
     out.append('<h2 id="claims">Claims check</h2>')
@@ -545,7 +554,7 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
 
 
 def write_report(root: Path, drawn: Sequence[Any], skipped: Mapping[str, str], styles: Mapping[str, Any],
-                 reference: str) -> Path:
+                 reference: str, left_out: Mapping[str, str] | None = None) -> Path:
     """Write ``<root>/report.html`` and return its path.
 
     Parameters
@@ -560,12 +569,14 @@ def write_report(root: Path, drawn: Sequence[Any], skipped: Mapping[str, str], s
         ``{controller: Style}`` of the figures (colours).
     reference : str
         The SAS-only controller.
+    left_out : mapping, optional
+        ``{figure name: caption}`` of the figures the study's ``report.figures`` leaves out.
     """
     from dzvload.report.styles import describe_controller
 
     colors = {name: st.color for name, st in styles.items()}
     text = build_report_html(Path(root), drawn, skipped, colors, reference,
-                             lambda label, d: describe_controller(label, d, reference))
+                             lambda label, d: describe_controller(label, d, reference), left_out or {})
     path = Path(root) / "report.html"
     path.write_text(text, encoding="utf-8")
     return path

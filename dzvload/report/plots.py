@@ -35,9 +35,10 @@ are deterministic: no timestamps or version strings in the files.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -45,6 +46,7 @@ from dzvload.errors import DzvloadError, InputError
 from dzvload.report.figures import (
     FORMATS,
     RC,
+    figure_bytes,
     figure_png_bytes,
     plot_controllers,
     plot_design_graph,
@@ -55,7 +57,6 @@ from dzvload.report.figures import (
     plot_rigid_body,
     plot_sensitivity,
     plot_total_absorbed,
-    save_figure,
 )
 from dzvload.report.reading import Results, load_results
 from dzvload.report.styles import (
@@ -169,9 +170,9 @@ def _need(ctx: _Context, mass_case: str, signals: Sequence[str]) -> dict[str, di
     return out
 
 
-def _build_loads(ctx: _Context):
+def _build_loads(ctx: _Context, mass_cases: Sequence[str] | None = None):
     items = []
-    for mc in ctx.mass_cases:
+    for mc in mass_cases or ctx.mass_cases:
         loads = _need(ctx, mc, LOADS)
         fig = plot_loads(ctx.results.time, loads, ctx.styles, mc, ctx.reference)
         items.append((f"loads_mc{mc}", fig, f"{mass_case_label(mc)}: wing-root forces and moments normalised to the "
@@ -421,8 +422,118 @@ _BUILDERS: dict[str, Callable[[_Context], list]] = {
 }
 
 
+#: Figures drawn from the re-resolved study (plants, elements), not only the time histories.
+_NEED_RESOLVED = ("plant_freqresp", "freqresp", "controllers", "sensitivity")
+
+
+def _tasks(names: Sequence[str], ctx: _Context) -> list[tuple[str, Optional[str]]]:
+    """The drawing work in units a process takes whole: ``(figure name, mass case or None)``,
+    the per-mass-case loads figures one unit each."""
+    tasks: list[tuple[str, Optional[str]]] = []
+    for name in names:
+        tasks.extend([("loads", mc) for mc in ctx.mass_cases] if name == "loads" else [(name, None)])
+    return tasks
+
+
+def _workers(asked: int | None, n_tasks: int) -> int:
+    import multiprocessing
+    import os
+
+    if asked is not None:
+        if int(asked) < 1:
+            raise InputError("--workers", asked, "an integer >= 1")
+        n = int(asked)
+    else:
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if "fork" not in multiprocessing.get_all_start_methods() or sys.platform == "darwin":
+        return 1  # no fork (Windows), or fork unsafe with the system's frameworks (macOS)
+    return max(1, min(n, n_tasks))
+
+
+def _draw_task(ctx: _Context, task: tuple[str, Optional[str]], fmt: str, want_png: bool) -> list[tuple[str, Any]]:
+    """Draw one unit of work: ``[(name, (stem, caption, file bytes, png bytes) or the reason it cannot be drawn)]``."""
+    import matplotlib
+
+    name, mass_case = task
+    with matplotlib.rc_context(RC):
+        try:
+            items = _build_loads(ctx, [mass_case]) if mass_case is not None else _BUILDERS[name](ctx)
+        except FigureUnavailable as exc:
+            return [(name, str(exc))]
+        out: list[tuple[str, Any]] = []
+        for stem, fig, caption in items:
+            data = figure_bytes(fig, fmt)
+            png = b"" if not want_png else (data if fmt == "png" else figure_png_bytes(fig))
+            out.append((name, (stem, caption, data, png)))
+    return out
+
+
+_SHARED: dict[str, Any] = {}
+
+
+def _worker_init(parent_pid: int) -> None:
+    """A drawing worker: dies with its parent (:mod:`dzvload.guard`); Ctrl-C and SIGTERM are
+    the parent's to handle (it cancels the work and cleans up), so the worker ignores the
+    terminal's SIGINT and ends quietly on SIGTERM."""
+    import signal
+
+    from dzvload.guard import die_with_parent
+
+    die_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _draw_shared(index: int) -> list[tuple[str, Any]]:
+    """A forked worker's unit of work (the context was inherited, not pickled), on one BLAS
+    thread (the workers share the cores)."""
+    from dzvload.blas import single_thread
+
+    ctx, tasks, fmt, want_png = _SHARED["job"]
+    with single_thread():
+        return _draw_task(ctx, tasks[index], fmt, want_png)
+
+
+def _draw_in_processes(ctx: _Context, tasks, fmt: str, want_png: bool, n: int, tick: Callable[[int], None]) -> list:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # imported and the font list loaded once, here, for every worker to inherit
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    import matplotlib.font_manager  # noqa: F401
+
+    order = sorted(range(len(tasks)), key=lambda i: -_COST.get(tasks[i][0], 1.0))
+    _SHARED["job"] = (ctx, tasks, fmt, want_png)
+    import os
+
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        futures = {i: pool.submit(_draw_shared, i) for i in order}
+        for k, _ in enumerate(as_completed(futures.values()), start=1):
+            tick(k)
+        done = [futures[i].result() for i in range(len(tasks))]
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        _SHARED.clear()
+    pool.shutdown(wait=True)
+    return done
+
+
+#: Relative drawing time of one figure (measured on the built-in aircraft's study), to hand
+#: the longest work out first.
+_COST = {"freqresp": 1.3, "plant_freqresp": 1.3, "reductions": 1.6, "loads": 1.1, "design_graph": 1.0,
+         "controllers": 0.9, "rigid_body": 0.9, "total_absorbed": 0.7, "sensitivity": 0.6}
+
+
 def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt: str = "png",
-             mass_cases: Sequence[str] | None = None, html: bool = True, resolved: Any = None) -> list[Path]:
+             mass_cases: Sequence[str] | None = None, html: bool = True, resolved: Any = None,
+             workers: int | None = None, timeseries: Any = None,
+             progress: Callable[[int, int], None] | None = None,
+             selection: Sequence[str] | None = None) -> list[Path]:
     """Draw the figures of a results directory into ``<results>/figures/`` (and report.html).
 
     Parameters
@@ -443,6 +554,19 @@ def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt:
     resolved : dzvload.run.Resolved, optional
         The resolved study of these results, to save re-resolving it from
         ``study_resolved.json`` (plants and elements are only read, never changed).
+    workers : int, optional
+        Processes that draw (default: one per available core, at most one per figure;
+        1 draws in this process). Each figure is drawn whole in one process and only this
+        process writes files, so the bytes are those of a serial draw. Parallel drawing
+        forks (POSIX with ``fork``); elsewhere the figures are drawn here one by one.
+    timeseries : mapping, optional
+        The arrays of the directory's ``timeseries.npz`` as written (saves reading it back).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each unit of drawing work.
+    selection : sequence of str, optional
+        With ``figures`` None: the figures of the full draw (a study's ``report.figures``;
+        default all), drawn as by the default; report.html names the others and the
+        command that draws them.
 
     Returns
     -------
@@ -462,7 +586,14 @@ def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt:
     for name in names:
         if name not in FIGURES:
             raise InputError("--figure", name, f"one of {', '.join(FIGURES)}")
-    results = load_results(results_dir)
+    left_out: list[str] = []
+    if not explicit and selection is not None:
+        for name in selection:
+            if name not in FIGURES:
+                raise InputError("report.figures", name, f"one of {', '.join(FIGURES)}")
+        left_out = [n for n in names if n not in selection]
+        names = [n for n in names if n in selection]
+    results = load_results(results_dir, timeseries)
     ctx = _Context(results, mass_cases, resolved)
     outdir = results.root / "figures"
     outdir.mkdir(exist_ok=True)
@@ -470,28 +601,39 @@ def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt:
         for old in sorted(outdir.iterdir()):
             if old.is_file() and old.suffix.lstrip(".") in FORMATS:
                 old.unlink()
+    want_png = html and not explicit
+    tasks = _tasks(names, ctx)
+    if any(name in _NEED_RESOLVED for name, _ in tasks):
+        try:  # once, before the work is shared out
+            ctx.resolved()
+        except FigureUnavailable:
+            pass
+    n = _workers(workers, len(tasks))
+    tick = (lambda k: progress(k, len(tasks))) if progress is not None else (lambda k: None)
+    if n > 1:
+        done = _draw_in_processes(ctx, tasks, fmt, want_png, n, tick)
+    else:
+        done = []
+        for task in tasks:
+            done.append(_draw_task(ctx, task, fmt, want_png))
+            tick(len(done))
     drawn: list[Drawn] = []
     skipped: dict[str, str] = {}
-    import matplotlib
-
-    with matplotlib.rc_context(RC):
-        for name in names:
-            try:
-                items = _BUILDERS[name](ctx)
-            except FigureUnavailable as exc:
+    for got in done:  # in task order: files, report.html and the error are those of a serial draw
+        for name, item in got:
+            if isinstance(item, str):
                 if explicit:
-                    raise InputError("--figure", name, f"a figure these results can give: {exc}") from None
-                skipped[name] = str(exc)
+                    raise InputError("--figure", name, f"a figure these results can give: {item}") from None
+                skipped.setdefault(name, item)
                 continue
-            for stem, fig, caption in items:
-                path = save_figure(fig, outdir / stem, fmt)
-                png = b""
-                if html and not explicit:
-                    png = path.read_bytes() if fmt == "png" else figure_png_bytes(fig)
-                drawn.append(Drawn(name, stem, caption, path, png))
+            stem, caption, data, png = item
+            path = (outdir / stem).with_suffix(f".{fmt}")
+            path.write_bytes(data)
+            drawn.append(Drawn(name, stem, caption, path, png))
     written = [d.path for d in drawn]
     if html and not explicit:
         from dzvload.report.html import write_report
 
-        written.append(write_report(results.root, drawn, skipped, styles=ctx.styles, reference=ctx.reference))
+        written.append(write_report(results.root, drawn, skipped, styles=ctx.styles, reference=ctx.reference,
+                                    left_out={n: FIGURES[n] for n in left_out}))
     return written

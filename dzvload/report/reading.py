@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -50,13 +51,16 @@ def read_json(path: Path) -> dict:
         raise InputError("RESULTS_DIR", str(path), f"readable JSON ({exc})") from None
 
 
-def load_results(results_dir: str | Path) -> Results:
+def load_results(results_dir: str | Path, timeseries: Mapping[str, np.ndarray] | None = None) -> Results:
     """Read the time histories and JSON files of a results directory.
 
     Parameters
     ----------
     results_dir : str or Path
         Directory written by ``dzvload run`` (or its temporary directory).
+    timeseries : mapping, optional
+        The arrays just written to its ``timeseries.npz``, in the order written (the run
+        passes them to save reading the file back); default: read the file.
 
     Returns
     -------
@@ -76,11 +80,14 @@ def load_results(results_dir: str | Path) -> Results:
     ts = root / "timeseries.npz"
     if not ts.is_file():
         raise InputError("RESULTS_DIR", str(root), allowed)
-    try:
-        with np.load(ts, allow_pickle=False) as npz:
-            arrays = {k: np.asarray(npz[k]) for k in npz.files}
-    except (OSError, ValueError) as exc:
-        raise InputError("RESULTS_DIR", str(ts), f"a readable timeseries.npz ({exc})") from None
+    if timeseries is not None:
+        arrays = dict(timeseries)
+    else:
+        try:
+            with np.load(ts, allow_pickle=False) as npz:
+                arrays = {k: np.asarray(npz[k]) for k in npz.files}
+        except (OSError, ValueError) as exc:
+            raise InputError("RESULTS_DIR", str(ts), f"a readable timeseries.npz ({exc})") from None
     time, signals = signals_from_timeseries(arrays)
     mass_cases: list[str] = []
     controllers: list[str] = []

@@ -129,7 +129,7 @@ def _modes_csv(res) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _draw_plots(tmp: Path, res=None) -> Optional[str]:
+def _draw_plots(tmp: Path, res=None, timeseries=None, progress=None) -> Optional[str]:
     """Call the plotting helper if it exists; returns a note when it is absent."""
     import importlib
 
@@ -139,7 +139,8 @@ def _draw_plots(tmp: Path, res=None) -> Optional[str]:
         if exc.name in ("dzvload.report.plots",):
             return "dzvload.report.plots not available"
         raise
-    plots.draw_all(tmp, resolved=res)
+    plots.draw_all(tmp, resolved=res, timeseries=timeseries, progress=progress,
+                   selection=list(res.study.report.figures) if res is not None else None)
     return None
 
 
@@ -154,6 +155,7 @@ def write_results(
     plots: bool = True,
     timings: Optional[dict[str, float]] = None,
     force: bool = False,
+    plot_progress=None,
 ) -> dict[str, float]:
     """Write every file of the results directory *target* atomically.
 
@@ -173,6 +175,8 @@ def write_results(
         Call :func:`dzvload.report.plots.draw_all` on the temporary directory.
     timings : dict, optional
         Stage timings so far [s]; ``write`` and ``plots`` are added.
+    plot_progress : callable, optional
+        ``plot_progress(done, total)`` as the figures are drawn.
 
     Returns
     -------
@@ -269,7 +273,7 @@ def write_results(
         timings["write"] = time.perf_counter() - t0
         if plots:
             t1 = time.perf_counter()
-            note = _draw_plots(tmp, res)
+            note = _draw_plots(tmp, res, arrays, plot_progress)
             timings["plots"] = time.perf_counter() - t1
             if note:
                 timings["plots_note"] = note  # type: ignore[assignment]

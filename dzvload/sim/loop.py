@@ -72,6 +72,38 @@ def _matrix(value, where: str, shape: tuple[int, int], error=InputError) -> np.n
     return arr
 
 
+def canonical_form(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Controllable canonical form ``(A, B, C, D)`` of a proper ``N(s)/D(s)``.
+
+    The realisation ``scipy.signal.tf2ss`` returns (companion matrix with ``-den[1:]/den[0]``
+    in its first row, ``B = e_1``, ``C = num[1:] - D den[1:]`` after normalising by
+    ``den[0]``), without importing scipy.signal (a second at start-up). A constant has no
+    state. Shapes ``(n, n), (n, 1), (1, n), (1, 1)``.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        Coefficients in descending powers of s, ``len(num) <= len(den)``, ``den[0] != 0``.
+    """
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    num = np.atleast_1d(np.asarray(num, dtype=float))
+    if den.size == 0 or num.size > den.size:
+        raise InputError("transfer function", (tuple(num), tuple(den)), "a proper N(s)/D(s) with D(s) not zero")
+    padded = np.zeros(den.size)
+    padded[den.size - num.size:] = num
+    num, den = padded / den[0], den / den[0]
+    n = den.size - 1
+    d = float(num[0])
+    A = np.zeros((n, n))
+    B = np.zeros((n, 1))
+    if n:
+        A[0, :] = -den[1:]
+        A[1:, :-1] = np.eye(n - 1)
+        B[0, 0] = 1.0
+    C = (num[1:] - d * den[1:])[None, :]
+    return A, B, C, np.array([[d]])
+
+
 @dataclass(frozen=True)
 class Controller:
     """A linear controller from ``[r; measured outputs]`` to the actuator command.
@@ -124,8 +156,8 @@ class Controller:
         The filter (a structural filter of Fig. 6b, ahead of the SAS/CAS) becomes part of
         the controller: its states come first, ``xf' = Af xf + bf r``, and the controller
         sees ``cf xf + df r`` where it saw ``r``. The filter starts at rest (zero state).
-        Its realisation is scipy's controllable canonical form, balanced by a diagonal
-        similarity (``scipy.linalg.matrix_balance``).
+        Its realisation is the controllable canonical form (:func:`canonical_form`), balanced
+        by a diagonal similarity (``scipy.linalg.matrix_balance``).
 
         Parameters
         ----------
@@ -133,11 +165,10 @@ class Controller:
             Coefficients in descending powers of s; proper (``len(num) <= len(den)``).
         """
         import scipy.linalg
-        import scipy.signal
 
         if len(num) > len(den):
             raise InputError("prefilter", (tuple(num), tuple(den)), "a proper transfer function (degree of num <= den)")
-        Af, bf, cf, df = (np.atleast_2d(np.asarray(x, dtype=float)) for x in scipy.signal.tf2ss(num, den))
+        Af, bf, cf, df = canonical_form(num, den)
         nf = Af.shape[0]
         if nf:
             _, (scale, _perm) = scipy.linalg.matrix_balance(Af, permute=False, separate=True)

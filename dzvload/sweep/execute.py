@@ -13,7 +13,8 @@ size, so every case is computed by exactly the same engine call whichever execut
 of workers or chunk size is used: the numbers are equal bit for bit. Every random draw
 was fixed by the design before any chunk exists (from the seed and the global index).
 
-Executors (no task queue of our own: the standard library's and Dask's are used as they are)
+Executors (:mod:`dzvload.sweep.executors`; no task queue of our own: the standard library's
+and Dask's are used as they are)
 
 * local, ``jobs = 1``: in this process.
 * local, ``jobs > 1`` (default: all cores): :class:`concurrent.futures.ProcessPoolExecutor`
@@ -39,14 +40,15 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Optional, Sequence
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 import pandas as pd
 
-from dzvload.blas import single_thread, workers_single_threaded
+from dzvload.blas import single_thread
 from dzvload.errors import DzvloadError, InputError, ModelError, SimulationError
 from dzvload.sweep import paths as P
+from dzvload.sweep.executors import dask_results, local_results
 from dzvload.sweep.sampling import design as make_design
 from dzvload.sweep.store import ResultStore, rows_table
 from dzvload.sweepspec import SweepSpec
@@ -564,129 +566,12 @@ def run_chunk(plan: SweepPlan, chunk: int) -> Any:
     return rows_table(cols, paths)
 
 
-def _run_chunk_task(plan: SweepPlan, chunk: int) -> tuple[int, Any, float]:
-    """Task body for the executors: (chunk, table, compute seconds)."""
+def _run_chunk_task(plan: SweepPlan, chunk: int, tag: Any = None) -> tuple[Any, int, Any, float]:
+    """Task body for the executors: (tag, chunk, table, compute seconds)."""
     t0 = time.perf_counter()
     with single_thread():
         table = run_chunk(plan, chunk)
-    return chunk, table, time.perf_counter() - t0
-
-
-# ============================================================================ executors
-
-
-def _local_results(plan: SweepPlan, chunks: list[int], jobs: int, max_restarts: int) -> Iterator[tuple[int, Any, float]]:
-    """Chunks computed locally, yielded as they finish."""
-    if jobs <= 1 or len(chunks) <= 1:
-        for c in chunks:
-            yield _run_chunk_task(plan, c)
-        return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
-    from dzvload.sweep.guard import die_with_parent
-
-    todo = list(chunks)
-    restarts = 0
-    ctx = mp.get_context("spawn")
-    while todo:
-        with workers_single_threaded():  # workers die with this process, whatever kills it
-            pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx,
-                                       initializer=die_with_parent, initargs=(os.getpid(),))
-        try:
-            futs = {pool.submit(_run_chunk_task, plan, c): c for c in todo}
-            broken = False
-            for f in as_completed(futs):
-                try:
-                    res = f.result()
-                except BrokenProcessPool:
-                    broken = True
-                    break
-                todo.remove(res[0])
-                yield res
-            if broken:  # chunks that finished before the pool broke are results too
-                for f in futs:
-                    if futs[f] in todo and f.done() and not f.cancelled() and f.exception() is None:
-                        res = f.result()
-                        todo.remove(res[0])
-                        yield res
-        except BaseException:  # an interrupt, an error, or the consumer closing the iterator
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in mp.active_children():  # the running chunks stop now, not when they end
-                proc.terminate()
-            raise
-        pool.shutdown(wait=True, cancel_futures=True)
-        if todo:
-            restarts += 1
-            if restarts > max_restarts:
-                raise SimulationError("--jobs", jobs, f"worker processes that stay alive (the pool broke {restarts} times; chunks left: {todo[:5]}...)")
-
-
-def _dask_results(plan: SweepPlan, chunks: list[int], client: Any) -> Iterator[tuple[int, Any, float]]:
-    """Chunks computed on a Dask cluster, yielded as they finish."""
-    from distributed import as_completed
-
-    # The plan travels inside each task (not scattered): a task lost with its worker can be
-    # run again anywhere, whatever other workers have died.
-    futs = [client.submit(_run_chunk_task, plan, c, key=f"dzvload-sweep-{plan.key[:16]}-chunk-{c:06d}", pure=False) for c in chunks]
-    try:
-        for f in as_completed(futs):
-            if f.status == "error":
-                exc = f.exception()
-                if isinstance(exc, DzvloadError):
-                    raise exc
-                raise SimulationError("--scheduler", f.key, f"a chunk that computes (it failed on the cluster: {type(exc).__name__}: {exc})")
-            res = f.result()
-            f.release()
-            yield res
-    finally:
-        client.cancel(futs)
-
-
-@contextlib.contextmanager
-def dask_client(scheduler: str | None = None, scheduler_file: str | None = None, workers: int | None = None, **cluster_kwargs: Any) -> Iterator[Any]:
-    """A :class:`distributed.Client`: to a scheduler address or file, or to a new LocalCluster.
-
-    Parameters
-    ----------
-    scheduler : str, optional
-        Scheduler address, e.g. ``tcp://127.0.0.1:8786``.
-    scheduler_file : str, optional
-        Scheduler file written by ``dask scheduler --scheduler-file``.
-    workers : int, optional
-        Start a :class:`distributed.LocalCluster` with this many worker processes, one
-        thread each (``cluster_kwargs`` are passed on, e.g. ``memory_limit``).
-    """
-    from distributed import Client, LocalCluster
-
-    given = sum(x is not None for x in (scheduler, scheduler_file, workers))
-    if given != 1:
-        raise InputError("--scheduler/--scheduler-file/--workers", None, "exactly one of them for a Dask run")
-    if workers is not None:
-        if workers < 1:
-            raise InputError("--workers", workers, "at least 1 worker")
-        # each worker dies with this process, whatever kills it (dzvload.sweep.guard)
-        kw = dict(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                  preload=["dzvload.sweep.guard"])
-        kw.update(cluster_kwargs)
-        with workers_single_threaded():
-            cluster = LocalCluster(**kw)
-        try:
-            with Client(cluster) as client:
-                yield client
-        finally:
-            cluster.close()
-        return
-    try:
-        client = Client(scheduler_file=scheduler_file, timeout="20s") if scheduler_file else Client(scheduler, timeout="20s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        where = "--scheduler-file" if scheduler_file else "--scheduler"
-        raise InputError(where, scheduler_file or scheduler, f"a reachable Dask scheduler ({type(exc).__name__}: {exc})") from None
-    try:
-        yield client
-    finally:
-        client.close()
+    return tag, chunk, table, time.perf_counter() - t0
 
 
 # ============================================================================== driver
@@ -769,30 +654,70 @@ def run_sweep(
     -------
     SweepSummary
     """
+    hook = None if on_chunk is None else (lambda i, chunk, done, total: on_chunk(chunk, done, total))
+    return run_sweeps([(plan, out_dir)], jobs=jobs, client=client, overwrite=overwrite, max_restarts=max_restarts,
+                      on_chunk=hook)[0]
+
+
+def run_sweeps(
+    sweeps: Sequence[tuple[SweepPlan, str | os.PathLike]],
+    *,
+    jobs: int | None = None,
+    client: Any = None,
+    overwrite: bool = False,
+    max_restarts: int = 3,
+    on_chunk: Optional[Callable[[int, int, int, int], None]] = None,
+) -> list[SweepSummary]:
+    """Run (or resume) several sweeps, each into its own directory, on one executor.
+
+    The chunks of every sweep share the local pool (or the Dask cluster), so a set of
+    small sweeps (a trade-off's families) starts its workers once. Each directory is a
+    sweep of its own: resumed, refused or replaced as :func:`run_sweep` does.
+
+    Parameters
+    ----------
+    sweeps : sequence of (SweepPlan, path)
+        The plans and their output directories.
+    jobs, client, overwrite, max_restarts
+        As :func:`run_sweep`.
+    on_chunk : callable, optional
+        ``on_chunk(sweep index, chunk, n_done, n_chunks)`` after each chunk is written.
+
+    Returns
+    -------
+    list of SweepSummary
+        In the order of *sweeps*.
+    """
     t0 = time.perf_counter()
-    store = ResultStore(out_dir)
-    manifest = store.open(plan.manifest(), plan.design, overwrite=overwrite)
-    if manifest["key"] != plan.key:  # pragma: no cover - open() refuses this
-        raise InputError("--output", str(out_dir), "the same sweep")
-    done = store.completed(plan.n_chunks)
-    todo = [c for c in range(plan.n_chunks) if c not in done]
-    computed: list[int] = []
-    compute = 0.0
-    if todo:
+    stores, done, tasks = [], [], []
+    for i, (plan, out_dir) in enumerate(sweeps):
+        store = ResultStore(out_dir)
+        manifest = store.open(plan.manifest(), plan.design, overwrite=overwrite)
+        if manifest["key"] != plan.key:  # pragma: no cover - open() refuses this
+            raise InputError("--output", str(out_dir), "the same sweep")
+        stores.append(store)
+        done.append(store.completed(plan.n_chunks))
+        tasks.extend((plan, c, i) for c in range(plan.n_chunks) if c not in done[i])
+    computed: list[list[int]] = [[] for _ in sweeps]
+    compute = [0.0 for _ in sweeps]
+    if tasks:
         if client is not None:
-            it = _dask_results(plan, todo, client)
+            it = dask_results(_run_chunk_task, tasks, client)
         else:
-            it = _local_results(plan, todo, jobs or os.cpu_count() or 1, max_restarts)
+            it = local_results(_run_chunk_task, tasks, jobs or os.cpu_count() or 1, max_restarts)
         with contextlib.closing(it):  # an interrupt here stops the workers (the iterator's cleanup)
-            for chunk, table, secs in it:
-                store.write_chunk(chunk, table)
-                computed.append(chunk)
-                compute += secs
+            for i, chunk, table, secs in it:
+                stores[i].write_chunk(chunk, table)
+                computed[i].append(chunk)
+                compute[i] += secs
                 if on_chunk is not None:
-                    on_chunk(chunk, len(done) + len(computed), plan.n_chunks)
-    summ = SweepSummary(
-        out_dir=Path(out_dir), n_points=plan.n_points, n_chunks=plan.n_chunks, n_cases=plan.n_cases,
-        computed=computed, skipped=sorted(done), elapsed=time.perf_counter() - t0, compute=compute, n_steps=plan.n_steps,
-        computed_cases=sum(plan.chunk_bounds(c)[1] - plan.chunk_bounds(c)[0] for c in computed) * plan.cases_per_point,
-    )
-    return summ
+                    on_chunk(i, chunk, len(done[i]) + len(computed[i]), sweeps[i][0].n_chunks)
+    elapsed = time.perf_counter() - t0
+    out = []
+    for i, (plan, out_dir) in enumerate(sweeps):
+        out.append(SweepSummary(
+            out_dir=Path(out_dir), n_points=plan.n_points, n_chunks=plan.n_chunks, n_cases=plan.n_cases,
+            computed=computed[i], skipped=sorted(done[i]), elapsed=elapsed, compute=compute[i], n_steps=plan.n_steps,
+            computed_cases=sum(plan.chunk_bounds(c)[1] - plan.chunk_bounds(c)[0] for c in computed[i]) * plan.cases_per_point,
+        ))
+    return out

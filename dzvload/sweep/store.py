@@ -35,6 +35,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from dzvload.errors import check_interrupted
+
 FORMAT = "dzvload-sweep/1"
 RESULTS = "results"
 MANIFEST = "sweep.json"
@@ -241,6 +243,7 @@ class ResultStore:
         """Write one chunk atomically (temporary file, fsync, :func:`os.replace`)."""
         path = self.chunk_path(chunk)
         atomic_write_bytes(path, table_bytes(table))
+        check_interrupted()  # a signal whose exception Python dropped: stop, this chunk kept
         return path
 
     # ------------------------------------------------------------------ reading

@@ -1,18 +1,18 @@
 """Worker processes that die with their parent, whatever kills it.
 
-A sweep's worker processes (the local process pool, a Dask LocalCluster's workers) are
-children of the ``dzvload sweep`` process. If that process is killed outright (SIGKILL,
-an out-of-memory kill, a CI runner cancelling the job) nothing in it runs any more, so
-the workers would stay alive, still computing and still holding the terminal or pipe
-the parent wrote to. Each worker therefore guards itself when it starts:
+A sweep's worker processes (the local process pool, a Dask LocalCluster's workers) and the
+processes that draw a run's figures are children of the ``dzvload`` process. If that
+process is killed outright (SIGKILL, an out-of-memory kill, a CI runner cancelling the job)
+nothing in it runs any more, so the workers would stay alive, still computing and still
+holding the terminal or pipe the parent wrote to. Each worker therefore guards itself when it starts:
 
 * on Linux, ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: the kernel kills it the moment its
   parent exits;
 * everywhere, a daemon thread that polls the parent's process id and ends the worker
   (``os._exit``) within :data:`POLL_S` once the worker has been re-parented.
 
-:func:`die_with_parent` is the local pool's initializer; :func:`dask_setup` is the
-preload hook of a Dask worker (``LocalCluster(preload=["dzvload.sweep.guard"])``).
+:func:`die_with_parent` is the local pools' initializer; :func:`dask_setup` is the
+preload hook of a Dask worker (``LocalCluster(preload=["dzvload.guard"])``).
 """
 
 from __future__ import annotations
