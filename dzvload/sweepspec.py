@@ -304,10 +304,11 @@ class TradeoffSpec(_Model):
     reference: Optional[str] = Field(
         None, description="Label of the study controller whose lag sets the equal-lag table (default: DZV, else the first shaper)."
     )
-    lag: Literal["delay_q", "delay_theta", "phase_delay"] = Field(
+    lag: Literal["delay_q", "delay_theta", "phase_delay", "pitch_rate_time_delay"] = Field(
         "phase_delay", description=(
             "Lag measure of the fronts and the equal-lag table [s]: phase delay of the element at the short-period "
-            "frequency (default), or the response delay of q or theta against the SAS-only aircraft."
+            "frequency (default), the response delay of q or theta against the SAS-only aircraft, or the effective "
+            "time delay of the pitch-rate response."
         )
     )
     lags: Optional[list[Annotated[float, Field(gt=0.0)]]] = Field(

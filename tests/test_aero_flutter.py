@@ -333,3 +333,26 @@ def test_schur_frequency_response_equals_the_per_frequency_solve():
     sc = np.logspace(-4, 4, n)
     a_s, b_s, c_s = a * sc[:, None] / sc[None, :], b * sc[:, None], c / sc[None, :]
     assert np.max(np.abs(freqresp_schur(a_s, b_s, c_s, d, w) - ref)) < 1e-10 * np.max(np.abs(ref))
+
+
+def test_hale_minimum_state_fit_holds_with_six_modes():
+    """The same 8-lag minimum-state fit on the first six modes: within 2 % of their p-k
+    solution (+0.1 % measured): the ten-mode miss comes from the higher modes' columns."""
+    import hale as H
+
+    g = hale_wing(32, 6)
+    m, k = g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi
+    ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
+    q = hale_strip_gafs(g, ks)
+    n = m.shape[0]
+    fit = rfa.minimum_state_fit(ks, np.concatenate([q, np.zeros((len(ks), n, 1))], axis=2),
+                                rfa.default_lags(2.5, 8), np.r_[np.ones(n, bool), False])
+    speeds = np.linspace(5.0, 60.0, 111)
+    lo = pk_method(m, np.zeros_like(m), k, TabulatedGaf(ks, q), speeds, H.RHO, g.b)
+
+    def a_of(v):
+        return coupled.modal_state_space(np.diag(m), np.zeros(n), np.diag(k), fit, 0.5 * H.RHO * v * v, v, g.b)[0]
+
+    v_pk = next(c.speed for c in crossings(lo) if c.kind == "flutter")
+    v_ss = next(c.speed for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
+    assert abs(v_ss / v_pk - 1.0) < 0.02

@@ -172,3 +172,16 @@ def test_a_directory_that_is_not_a_tradeoff_is_refused(tmp_path, capsys):
     code, _, err = _cli(["tradeoff", _write(tmp_path, STUDY), "-o", tmp_path / "out", "-j", "1"], capsys)
     assert code == 2 and "error: --output" in err and "--overwrite" in err
     assert (tmp_path / "out" / "mine.txt").read_text() == "keep"
+
+
+def test_handling_metrics_of_a_design_are_those_of_the_run(done):
+    # the pitch-rate metrics recorded per design equal metrics.csv of the same design run as a study
+    tab = pd.read_csv(done / "out" / "tradeoff.csv")
+    met = pd.read_csv(done / "run" / "metrics.csv", dtype={"mass_case": str})
+    row = tab[(tab["family"] == "BW") & (tab["parameters"] == "omega=5.94, params.order=2")].iloc[0]
+    for col, sig, metric in (("pitch_rate_time_delay_s", "q", "pitch_rate_time_delay"),
+                             ("pitch_rate_rise_time_s", "q", "pitch_rate_rise_time"),
+                             ("attitude_dropback_rad", "theta", "attitude_dropback")):
+        ref = met[(met["mass_case"] == "4") & (met["controller"] == "Butterworth") & (met["signal"] == sig)
+                  & (met["metric"] == metric)]["value"].iloc[0]
+        assert row[col] == pytest.approx(ref, rel=1e-5, abs=1e-9)

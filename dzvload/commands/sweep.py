@@ -47,6 +47,21 @@ def _load(study: Path, sweep_file: Optional[Path]):
     return st, spec
 
 
+def _executor(jobs: Optional[int], workers: Optional[int], scheduler: Optional[str], scheduler_file: Optional[str]):
+    """The options' executor as a context giving a Dask client, or None for local processes."""
+    import contextlib
+
+    from dzvload.errors import InputError
+    from dzvload.sweep import execute
+
+    if jobs is not None and jobs < 1:
+        raise InputError("--jobs", jobs, "at least 1")
+    dask = any(x is not None for x in (workers, scheduler, scheduler_file))
+    if dask and jobs is not None:
+        raise InputError("--jobs", jobs, "local runs only (not with --workers/--scheduler/--scheduler-file)")
+    return execute.dask_client(scheduler, scheduler_file, workers) if dask else contextlib.nullcontext(None)
+
+
 def sweep_command(
     study: Path,
     output: Path,
@@ -61,16 +76,9 @@ def sweep_command(
     quiet: bool = False,
 ) -> int:
     """Run or resume a sweep; print one summary line per stage. Returns the exit code."""
-    import contextlib
-
-    from dzvload.errors import InputError
     from dzvload.sweep import execute, robust, store
 
-    if jobs is not None and jobs < 1:
-        raise InputError("--jobs", jobs, "at least 1")
-    dask = any(x is not None for x in (workers, scheduler, scheduler_file))
-    if dask and jobs is not None:
-        raise InputError("--jobs", jobs, "local runs only (not with --workers/--scheduler/--scheduler-file)")
+    ctx = _executor(jobs, workers, scheduler, scheduler_file)
     st, spec = _load(study, sweep_file)
     pl = execute.plan(st, study.resolve().parent, spec, chunk_points=chunk_points)
     echo = (lambda *a, **k: None) if quiet else typer.echo
@@ -83,7 +91,6 @@ def sweep_command(
         if not quiet:
             typer.echo(f"  chunk {chunk} written ({done}/{total})", err=True)
 
-    ctx = execute.dask_client(scheduler, scheduler_file, workers) if dask else contextlib.nullcontext(None)
     with ctx as client:
         summ = execute.run_sweep(pl, output, jobs=jobs, client=client, overwrite=overwrite, on_chunk=on_chunk)
     rs = store.ResultStore(output)
@@ -174,19 +181,12 @@ def tradeoff_command(
     quiet: bool = False,
 ) -> int:
     """Run or resume a trade-off (load reduction against lag per family). Returns the exit code."""
-    import contextlib
     import time
 
-    from dzvload.errors import InputError
     from dzvload.study import load_study
-    from dzvload.sweep import execute
     from dzvload.sweep import tradeoff as T
 
-    if jobs is not None and jobs < 1:
-        raise InputError("--jobs", jobs, "at least 1")
-    dask = any(x is not None for x in (workers, scheduler, scheduler_file))
-    if dask and jobs is not None:
-        raise InputError("--jobs", jobs, "local runs only (not with --workers/--scheduler/--scheduler-file)")
+    ctx = _executor(jobs, workers, scheduler, scheduler_file)
     t0 = time.perf_counter()
     st, _ = load_study(study)
     if Path(output).exists() and not overwrite:
@@ -202,7 +202,6 @@ def tradeoff_command(
             name = tp.families[i].name if i < len(tp.families) else "the study's designs"
             typer.echo(f"  {name}: chunk {chunk} written ({done}/{total})", err=True)
 
-    ctx = execute.dask_client(scheduler, scheduler_file, workers) if dask else contextlib.nullcontext(None)
     with ctx as client:
         result = T.run(tp, output, jobs=jobs, client=client, overwrite=overwrite, on_chunk=on_chunk)
     computed = sum(len(s.computed) for s in result["summaries"])

@@ -91,6 +91,9 @@ class SweepPlan:
         SHA-256 identifying the sweep (study, spec, chunking, dzvload version and code).
     study_key : str
         SHA-256 of the study alone (workers cache its resolution under it).
+    handling : bool
+        Store the handling metrics of q and theta too (:func:`dzvload.handling.compute_extra_metrics`
+        without the fatigue rows: pitch-rate peak, rise time and effective delay, attitude dropback).
     nominal : Resolved or None
         The nominal study resolved (:func:`dzvload.run.resolve`), shipped to the workers with the plan
         (about 0.2 MB for the paper study) so that no worker builds the aircraft again.
@@ -107,6 +110,7 @@ class SweepPlan:
     n_steps: int
     key: str
     study_key: str = ""
+    handling: bool = False
     nominal: Any = field(default=None, repr=False, compare=False)
 
     @property
@@ -209,6 +213,7 @@ def plan(
     chunk_points: int | None = None,
     signals: Sequence[str] | None = None,
     metrics: Sequence[str] | None = None,
+    handling: bool = False,
 ) -> SweepPlan:
     """Validate a sweep against its study and fix its design and chunking.
 
@@ -229,6 +234,8 @@ def plan(
         ``spec.batch_points``.
     signals, metrics : sequence of str, optional
         What to store (default: :func:`default_signals`; every metric).
+    handling : bool
+        Store the handling metrics of the stored q and theta too (:attr:`SweepPlan.handling`).
 
     Returns
     -------
@@ -278,6 +285,8 @@ def plan(
         "signals": list(signals),
         "metrics": list(metrics or ()),
     }
+    if handling:
+        ident["handling"] = True
     key = hashlib.sha256(_canonical(ident).encode()).hexdigest()
     bare = {k: v for k, v in ident["study"].items() if k != "sweep"}  # the resolution does not depend on the sweep
     study_key = hashlib.sha256(_canonical({"dzvload": __version__, "study": bare, "base_dir": ident["base_dir"]}).encode()).hexdigest()
@@ -285,7 +294,7 @@ def plan(
     _NOMINAL[study_key] = nominal  # an in-process run does not resolve the study again
     return SweepPlan(
         study=study, base_dir=str(Path(base_dir).resolve()), spec=spec, design=design, chunk_points=cp,
-        signals=tuple(signals), metrics=tuple(metrics or ()), cases_per_point=cases_per_point,
+        signals=tuple(signals), metrics=tuple(metrics or ()), cases_per_point=cases_per_point, handling=handling,
         n_steps=int(nominal.time.size), key=key, study_key=study_key, nominal=nominal,
     )
 
@@ -550,6 +559,11 @@ def run_chunk(plan: SweepPlan, chunk: int) -> Any:
         outs = _simulate_block(resolved, ff_cache)
         for pt, rp, out in zip(pts, resolved, outs):
             rows = compute_metrics(rp.res, out) if out is not None else []
+            if plan.handling and out is not None:
+                from dzvload.handling import compute_extra_metrics
+
+                rows += compute_extra_metrics(out.time, out.signals, reference=rp.res.reference, pilot=rp.res.pilot,
+                                              loads=())
             rows_of[pt] = rows + rp.unstable
         for pt in pts:
             vals = [float(plan.design[p].iat[pt]) for p in paths]

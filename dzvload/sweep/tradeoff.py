@@ -5,7 +5,7 @@ designs. A trade-off varies each *family* of feed-forward designs (a controller 
 study's schema and the fields varied over it, full factorial) and measures every design on
 every mass case of the study, as :mod:`dzvload.sweep.execute` measures a sweep point: the
 peak reduction of each load (Eq. 26, incremental or total as ``metrics.peak`` says), its
-total-absorbed reduction (Eq. 27 with Eq. 26) and the lag it costs, in three measures:
+total-absorbed reduction (Eq. 27 with Eq. 26) and the lag it costs, in four measures:
 
 * ``delay_q``, ``delay_theta``: the response delay of q and theta against the SAS-only
   aircraft (:func:`dzvload.metrics.response_delay`), averaged over the mass cases [s];
@@ -13,7 +13,12 @@ total-absorbed reduction (Eq. 27 with Eq. 26) and the lag it costs, in three mea
   at the short-period frequency ``w_sp`` of each mass case's loop, averaged [s]. ``w_sp``
   is the loop's well-damped pole pair (zeta >= 0.3) with the lowest frequency at or above
   2 rad/s and below its first elastic mode (:meth:`dzvload.sim.ClosedLoop.modes`); a loop
-  without one uses the DC limit (group delay).
+  without one uses the DC limit (group delay);
+* ``pitch_rate_time_delay``: the effective time delay of the pitch-rate response
+  (:func:`dzvload.handling.pitch_rate_metrics`), averaged [s].
+
+Recorded with them, not used as a lag: the other handling metrics (pitch-rate peak and rise
+time, attitude dropback), averaged over the mass cases.
 
 A family's *front* is its non-dominated designs: no other design of the family has a lag
 at most as long and a reduction at least as large, one of them strictly. The *equal-lag
@@ -45,7 +50,12 @@ LAG_WORDS = {
     "delay_q": "response delay of q [s]",
     "delay_theta": "response delay of θ [s]",
     "phase_delay": "phase delay at the short-period frequency [s]",
+    "pitch_rate_time_delay": "effective time delay of the pitch-rate response [s]",
 }
+
+#: Handling metrics recorded per design (mean over the mass cases; :mod:`dzvload.handling`).
+HANDLING = (("q", "pitch_rate_peak"), ("q", "pitch_rate_rise_time"), ("q", "pitch_rate_time_delay"),
+            ("theta", "attitude_dropback"))
 
 #: Kinds of controllers that count as shapers in the claims (the others are filters).
 _SHAPER_TYPES = ("shaper", "shaper_params", "shaper_impulses", "cascade")
@@ -204,7 +214,8 @@ def plan(study: Any, base_dir: str | Path) -> TradeoffPlan:
     ref_ctrl = reference_design(study, spec)
     families = list(spec.families) if spec.families else default_families(study, ref_ctrl)
     signals = tuple(dict.fromkeys(list(study.metrics.loads) + [s for s in ("q", "theta") if s in study.metrics.delay_signals]))
-    if spec.lag in ("delay_q", "delay_theta") and spec.lag.split("_")[1] not in signals:
+    needs = {"delay_q": "q", "delay_theta": "theta", "pitch_rate_time_delay": "q"}.get(spec.lag)
+    if needs is not None and needs not in signals:
         raise InputError("tradeoff.lag", spec.lag, f"a lag the study measures (metrics.delay_signals: {list(study.metrics.delay_signals)})")
     data = study.model_dump(mode="json")
     data.pop("sweep", None)
@@ -224,10 +235,10 @@ def plan(study: Any, base_dir: str | Path) -> TradeoffPlan:
         })
         try:
             fam_study = validate_data(fam_data)
-            plans.append(execute.plan(fam_study, base_dir, sweep, signals=signals))
+            plans.append(execute.plan(fam_study, base_dir, sweep, signals=signals, handling=True))
         except DzvloadError as exc:
             raise _relocate(exc, i, f.name) from None
-    designs = execute.plan(validate_data(data), base_dir, SweepSpec(), signals=signals)
+    designs = execute.plan(validate_data(data), base_dir, SweepSpec(), signals=signals, handling=True)
     return TradeoffPlan(study=study, spec=spec, families=families, plans=plans, designs=designs, reference=ref_ctrl.label)
 
 
@@ -335,6 +346,9 @@ def _per_design(df: pd.DataFrame, controllers: Sequence[str], loads: Sequence[st
         for s in ("q", "theta"):
             v = g.loc[(g["signal"] == s) & (g["metric"] == "delay"), "value"]
             rec[f"delay_{s}"] = float(v.mean()) if len(v) else float("nan")
+        for s, metric in HANDLING:
+            v = g.loc[(g["signal"] == s) & (g["metric"] == metric), "value"]
+            rec[metric] = float(v.mean()) if len(v) else float("nan")
         rows.append(rec)
     return pd.DataFrame(rows)
 
@@ -480,6 +494,9 @@ def tidy_table(wide: pd.DataFrame, loads: Sequence[str]) -> pd.DataFrame:
         for ld in loads:
             rows.append({"family": r["family"], "point": int(r["point"]), "parameters": r["parameters"],
                          "delay_q_s": r["delay_q"], "delay_theta_s": r["delay_theta"], "phase_delay_s": r["phase_delay"],
+                         "pitch_rate_time_delay_s": r["pitch_rate_time_delay"],
+                         "pitch_rate_rise_time_s": r["pitch_rate_rise_time"], "pitch_rate_peak_rad_s": r["pitch_rate_peak"],
+                         "attitude_dropback_rad": r["attitude_dropback"],
                          "load": ld, "peak_reduction_pct": r[f"peak_{ld}"], "absorbed_reduction_pct": r[f"absorbed_{ld}"]})
     return pd.DataFrame(rows)
 
