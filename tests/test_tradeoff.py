@@ -185,3 +185,11 @@ def test_handling_metrics_of_a_design_are_those_of_the_run(done):
         ref = met[(met["mass_case"] == "4") & (met["controller"] == "Butterworth") & (met["signal"] == sig)
                   & (met["metric"] == metric)]["value"].iloc[0]
         assert row[col] == pytest.approx(ref, rel=1e-5, abs=1e-9)
+
+
+@pytest.mark.dask
+def test_a_dask_cluster_gives_the_same_tradeoff(done, tmp_path, capsys):
+    code, _, err = _cli(["tradeoff", done / "study.yaml", "-o", tmp_path / "dask", "--workers", "2", "--quiet"], capsys)
+    assert code == 0, err
+    for name in ("tradeoff.csv", "fronts.csv", "equal_lag.md"):
+        assert (tmp_path / "dask" / name).read_bytes() == (done / "out" / name).read_bytes()

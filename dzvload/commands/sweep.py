@@ -52,14 +52,14 @@ def _executor(jobs: Optional[int], workers: Optional[int], scheduler: Optional[s
     import contextlib
 
     from dzvload.errors import InputError
-    from dzvload.sweep import execute
+    from dzvload.sweep.executors import dask_client
 
     if jobs is not None and jobs < 1:
         raise InputError("--jobs", jobs, "at least 1")
     dask = any(x is not None for x in (workers, scheduler, scheduler_file))
     if dask and jobs is not None:
         raise InputError("--jobs", jobs, "local runs only (not with --workers/--scheduler/--scheduler-file)")
-    return execute.dask_client(scheduler, scheduler_file, workers) if dask else contextlib.nullcontext(None)
+    return dask_client(scheduler, scheduler_file, workers) if dask else contextlib.nullcontext(None)
 
 
 def sweep_command(

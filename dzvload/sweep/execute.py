@@ -656,7 +656,7 @@ def run_sweep(
         Local worker processes (default: all cores); 1 runs in this process. Ignored with
         *client*.
     client : distributed.Client, optional
-        Run on this Dask cluster instead (:func:`dask_client`).
+        Run on this Dask cluster instead (:func:`dzvload.sweep.executors.dask_client`).
     overwrite : bool
         Replace results of a different sweep in *out_dir*.
     max_restarts : int
