@@ -189,8 +189,6 @@ def tradeoff_command(
     ctx = _executor(jobs, workers, scheduler, scheduler_file)
     t0 = time.perf_counter()
     st, _ = load_study(study)
-    if Path(output).exists() and not overwrite:
-        T.check_tradeoff_dir(Path(output))
     tp = T.plan(st, study.resolve().parent)
     echo = (lambda *a, **k: None) if quiet else typer.echo
     n_mc = len(tp.designs.nominal.mass_cases)

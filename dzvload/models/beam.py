@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import scipy.linalg
 
 from dzvload.errors import ModelError
 
@@ -219,7 +220,6 @@ def normal_modes(k: np.ndarray, m: np.ndarray, n_modes: int, sign_rows: np.ndarr
     """
     if not 1 <= n_modes <= k.shape[0]:
         raise ModelError("wing.n_modes", n_modes, f"1 to {k.shape[0]}")
-    import scipy.linalg  # here, not at import: the CLI's start-up
     lam, vec = scipy.linalg.eigh(k, m, subset_by_index=[0, n_modes - 1])
     if np.any(lam <= 0):
         raise ModelError("wing", "singular stiffness", "a clamped beam with positive EI and GJ")

@@ -496,6 +496,7 @@ def _draw_shared(index: int) -> list[tuple[str, Any]]:
 
 def _draw_in_processes(ctx: _Context, tasks, fmt: str, want_png: bool, n: int, tick: Callable[[int], None]) -> list:
     import multiprocessing
+    import os
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # imported and the font list loaded once, here, for every worker to inherit
@@ -505,22 +506,16 @@ def _draw_in_processes(ctx: _Context, tasks, fmt: str, want_png: bool, n: int, t
 
     order = sorted(range(len(tasks)), key=lambda i: -_COST.get(tasks[i][0], 1.0))
     _SHARED["job"] = (ctx, tasks, fmt, want_png)
-    import os
-
     pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
                                initializer=_worker_init, initargs=(os.getpid(),))
     try:
         futures = {i: pool.submit(_draw_shared, i) for i in order}
         for k, _ in enumerate(as_completed(futures.values()), start=1):
             tick(k)
-        done = [futures[i].result() for i in range(len(tasks))]
-    except BaseException:
+        return [futures[i].result() for i in range(len(tasks))]
+    finally:  # an interrupt or an error: the figures not started are cancelled, those drawn awaited
         pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    finally:
         _SHARED.clear()
-    pool.shutdown(wait=True)
-    return done
 
 
 #: Relative drawing time of one figure (measured on the built-in aircraft's study), to hand

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+import scipy.linalg
 
 from dzvload.blas import single_thread
 from dzvload.sim.equations import GUARD_TOL, NG, EquationView, ModeEquations, equations
@@ -34,7 +35,6 @@ class DenseModes(EquationView):
 
     def step(self, m: int, h: float) -> np.ndarray:
         """``(nw, nw)`` exact map of ``w`` over a sub-step ``h`` [s] in mode ``m``."""
-        import scipy.linalg  # here, not at import: the CLI's start-up
         E = scipy.linalg.expm(self.eq.omega[m] * h)
         if self.eq.alg[m] is not None:
             E[self.nz - 1] = self.eq.alg[m] @ E

@@ -177,14 +177,13 @@ def default_families(study: Any, reference: Any) -> list:
     return out
 
 
-def _relocate(exc: DzvloadError, i: int, label: str) -> DzvloadError:
-    """An error of a family's generated study, located again in the ``tradeoff`` section."""
+def _relocate(exc: DzvloadError, i: int) -> DzvloadError:
+    """An error of a family's generated study (its design is ``controllers[1]``, its varied
+    fields ``sweep.parameters[j]``), located again in the ``tradeoff`` section."""
     where = str(exc.where or "")
-    for prefix, new in (("controllers[1].", f"tradeoff.families[{i}].controller."),
-                        ("controllers[1]", f"tradeoff.families[{i}].controller")):
-        if where.startswith(prefix):
-            return type(exc)(new + where[len(prefix):], exc.value, exc.allowed,
-                             message=str(exc).replace(where, new + where[len(prefix):], 1))
+    if where.startswith("controllers[1]"):
+        new = f"tradeoff.families[{i}].controller" + where[len("controllers[1]"):]
+        return type(exc)(new, exc.value, exc.allowed, message=str(exc).replace(where, new, 1))
     if where.startswith("sweep.parameters["):
         j = where[len("sweep.parameters["):].split("]", 1)[0]
         return relocated(exc, f"tradeoff.families[{i}].parameters[{j}].path")
@@ -237,7 +236,7 @@ def plan(study: Any, base_dir: str | Path) -> TradeoffPlan:
             fam_study = validate_data(fam_data)
             plans.append(execute.plan(fam_study, base_dir, sweep, signals=signals, handling=True))
         except DzvloadError as exc:
-            raise _relocate(exc, i, f.name) from None
+            raise _relocate(exc, i) from None
     designs = execute.plan(validate_data(data), base_dir, SweepSpec(), signals=signals, handling=True)
     return TradeoffPlan(study=study, spec=spec, families=families, plans=plans, designs=designs, reference=ref_ctrl.label)
 
@@ -252,8 +251,9 @@ def run(tp: TradeoffPlan, out_dir: str | Path, *, jobs: int | None = None, clien
     Returns
     -------
     dict
-        ``summaries`` (the sweeps' :class:`dzvload.sweep.execute.SweepSummary`), ``written``
-        (file paths by name), ``table``, ``fronts``, ``equal_lag`` (DataFrames).
+        :func:`analyse`'s tables (``designs``, ``paper``, ``fronts``, ``equal_lag``, ``claims``, ...),
+        ``written`` (file paths by name) and ``summaries`` (the sweeps'
+        :class:`dzvload.sweep.execute.SweepSummary`).
     """
     from dzvload.sweep import execute
 
