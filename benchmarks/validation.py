@@ -24,6 +24,8 @@ from goland import dlm_gafs, goland_wing, strip_gafs  # noqa: E402
 from hale import PUBLISHED as HALE_PUBLISHED  # noqa: E402
 from hale import RHO as HALE_RHO  # noqa: E402
 from hale import hale_strip_gafs, hale_wing  # noqa: E402
+from swept15 import MKAERO_K, NASTRAN_INV_K, nastran_crossing, nastran_interpolation, swept_dlm_gafs, swept_wing  # noqa: E402
+from swept15 import RHO as SWEPT_RHO  # noqa: E402
 
 from dzvload.aero import coupled, rfa  # noqa: E402
 from dzvload.aero.flutter import (  # noqa: E402
@@ -53,6 +55,28 @@ def hale_gafs(n_modes: int = 10):
     g = hale_wing(32, n_modes)
     ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
     return g.phi.T @ g.beam.mass() @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, hale_strip_gafs(g, ks), g.b
+
+
+def swept_gafs(arm: str = "normal"):
+    """Mass, stiffness, tabulated k and doublet-lattice GAFs of the swept wing's first three modes."""
+    g = swept_wing(3)
+    ks = np.r_[0.0, np.geomspace(0.01, 3.0, 40)]
+    return g.phi.T @ g.mass @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi, ks, swept_dlm_gafs(g, ks, arm), g.b
+
+
+def swept_nastran_rows(name: str, source: str, published):
+    """The k-method on Nastran's own GAF table (three reduced frequencies, linear in k) at the
+    reduced frequencies of its printed KE solution, with arms normal to the bar and streamwise."""
+    g = swept_wing(3)
+    m, k = g.phi.T @ g.mass @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi
+    ks = 1.0 / np.asarray(NASTRAN_INV_K)
+    rows = []
+    for arm, what in (("normal", "arms normal to the bar (Nastran's SPLINE2)"), ("streamwise", "streamwise arms")):
+        q = nastran_interpolation(swept_dlm_gafs(g, MKAERO_K, arm))
+        pt = first_crossing(*k_method(m, k, q, ks, SWEPT_RHO, g.b), ks)
+        rows.append((f"{name}: k-method on Nastran's GAF table and k values, {what}", pt.speed, pt.omega))
+    v_pub, w_pub = published
+    return [(label, source, v, w, v / v_pub - 1.0, w / w_pub - 1.0) for label, v, w in rows]
 
 
 FITS = (("roger", 4), ("minimum-state", 6), ("minimum-state", 2))
@@ -138,6 +162,11 @@ def main() -> None:
                          "Patil, Hodges & Cesnik 2001, J. Aircraft 38(1): 32.21 m/s, 22.61 rad/s (20 km)",
                          HALE_PUBLISHED, *hale_gafs(10), HALE_RHO, np.linspace(5.0, 60.0, 111),
                          fits=(("roger", 6), ("roger", 10), ("minimum-state", 8)))
+    swept = "15-deg swept wing (NASA TN D-1824), doublet lattice 6 x 4, Mach 0.45"
+    swept_ref = "MSC Nastran test problem PT145, KE method: 152.5 m/s, 880.4 rad/s"
+    table += swept_nastran_rows(swept, swept_ref, nastran_crossing())
+    table += flutter_row(swept, swept_ref, nastran_crossing(), *swept_gafs(), SWEPT_RHO, speeds,
+                         fits=(("roger", 4), ("roger", 6), ("minimum-state", 6)))
     ac, bwb = bwb_rows(reduce_states=REDUCE_STATES)
     _, ms = bwb_rows({"method": "minimum_state", "n_lag": 8})
     lines = [
@@ -160,6 +189,18 @@ def main() -> None:
         "0.02 % of the closed forms, `tests/test_aero_flutter.py`). Their aerodynamics is Peters'",
         "finite-state inflow, ours Theodorsen's.",
         "",
+        "The 15-degree swept wing of NASA TN D-1824 (model D: an aluminium plate of 5.525 in semispan",
+        "and 2.0706 in streamwise chord) as MSC Nastran's test problem PT145 models it: ten bars along",
+        "the mid-chord line with the torsional inertia lumped at the grids, 6 x 4 doublet-lattice boxes,",
+        "Mach 0.45, 1.183 kg/m^3 (the deck `models/aero/pt145.bdf` and MSC Nastran 2020's output",
+        "`models/aero/pt145.f06` are in the BSD-3-licensed pyNastran repository; the model, converted",
+        "to SI, in `tests/swept15.py`). Its first five modes equal Nastran's to 1e-6 (39.96, 236.41,",
+        "250.44, 701.40 and 703.42 Hz). The reference is the zero of Nastran's printed KE damping,",
+        "interpolated between its rows; Nastran computes the GAFs at k = 0.001, 0.1 and 0.2 only and",
+        "interpolates them linearly in k, and its beam spline carries the boxes on arms normal to the",
+        "bar. The first two rows repeat exactly that (dzvload's doublet lattice, `panelaero`); the",
+        "others use GAFs computed at each of 41 reduced frequencies.",
+        "",
         "| solution | reference | speed [m/s] | frequency [rad/s] | speed error | frequency error |",
         "|---|---|---|---|---|---|",
     ]
@@ -177,8 +218,16 @@ def main() -> None:
         "flutters about a quarter below it (with six modes it holds, `tests/test_aero_flutter.py`):",
         "the fit a `dzvload model build` uses is checked against its own GAFs for that reason.",
         "",
-        "Still to come: the BAH wing (Nastran Aeroelastic User's Guide), the AGARD 445.6 wing",
-        "(Yates 1987).",
+        "On the swept wing, with Nastran's GAF table and spline, every one of its 18 printed KE",
+        "roots (k from 0.1 to 0.2, three modes) is reproduced within 0.5 % in speed and frequency",
+        "and 0.003 in damping, and the flutter point within 0.3 % (`tests/test_aero_flutter.py`).",
+        "Streamwise arms, the strip model's convention and dzvload's default, put it 2.7 % lower:",
+        "on a swept axis the normal arm's streamwise slope also carries the twist gradient. GAFs",
+        "computed at every reduced frequency instead of Nastran's three move it up by 0.8 %.",
+        "",
+        "Not yet here: the BAH wing (its structural data, the GENEL flexibility matrix of the",
+        "Nastran Aeroelastic User's Guide example HA145B, is in no public repository this project",
+        "found) and the AGARD 445.6 wing (its plate modes would be needed as modal files).",
         "",
         "## The built-in aircraft against its own GAFs",
         "",

@@ -2,7 +2,9 @@
 
 Independent references: the closed-form roots of a one-mode system whose aerodynamics are
 exactly linear in ``p`` (the p-k equation is then the true equation of motion), the Goland
-wing's published flutter point, and the k-method on the same GAFs (exact at zero damping).
+wing's published flutter point, and the k-method on the same GAFs (exact at zero damping);
+the HALE wing's published point; MSC Nastran's printed KE solution of its swept-wing test
+problem PT145 (tests/swept15.py).
 """
 
 import json
@@ -12,6 +14,7 @@ import numpy as np
 import pytest
 from goland import goland_wing, strip_gafs
 from hale import hale_strip_gafs, hale_wing
+from swept15 import swept_dlm_gafs, swept_wing
 from typer.testing import CliRunner
 
 from dzvload.aero import coupled, rfa
@@ -189,6 +192,105 @@ def test_hale_state_space_flutter_with_ten_modes(hale, kind, n_lag, within):
     v_ss = next(c.speed for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
     err = abs(v_ss - v_pk) / v_pk
     assert err < within if within else err > 0.2
+
+
+# ------------------------------------------------------------------ the 15-degree swept wing (Nastran PT145)
+@pytest.fixture(scope="module")
+def swept():
+    g = swept_wing(3)
+    return g, g.phi.T @ g.mass @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi
+
+
+def test_swept_wing_modes_are_nastrans():
+    import swept15 as S
+
+    g = swept_wing(5)
+    m, k = g.phi.T @ g.mass @ g.phi, g.phi.T @ g.beam.stiffness() @ g.phi
+    np.testing.assert_allclose(np.sqrt(np.diag(k) / np.diag(m)) / (2 * np.pi), S.NASTRAN_MODES_HZ, rtol=2e-6)
+
+
+def test_swept_wing_ke_roots_are_nastrans_with_its_gaf_table_and_spline(swept):
+    """Nastran's GAF table (k = 0.001, 0.1, 0.2, linear in k) and its arms normal to the bar:
+    all 18 printed KE roots within 0.5 % (speed, frequency) and 0.003 (damping), the flutter
+    point within 0.5 %; streamwise arms put it more than 2 % lower."""
+    import swept15 as S
+
+    g, m, k = swept
+    ks = 1.0 / np.asarray(S.NASTRAN_INV_K)
+    ref = np.array([row[1:] for row in S.NASTRAN_KE])
+    v_ref, w_ref = S.nastran_crossing()
+    speeds = {}
+    for arm in ("normal", "streamwise"):
+        q = S.nastran_interpolation(swept_dlm_gafs(g, S.MKAERO_K, arm))
+        v, w, damping = k_method(m, k, q, ks, S.RHO, g.b)
+        speeds[arm] = first_crossing(v, w, damping, ks)
+        if arm == "normal":
+            np.testing.assert_allclose(v / S.IN, ref[:, :, 0], rtol=5e-3)
+            np.testing.assert_allclose(w / (2 * np.pi), ref[:, :, 2], rtol=5e-3)
+            np.testing.assert_allclose(damping, ref[:, :, 1], atol=3e-3)
+    assert speeds["normal"].speed == pytest.approx(v_ref, rel=5e-3)
+    assert speeds["normal"].omega == pytest.approx(w_ref, rel=5e-3)
+    assert speeds["streamwise"].speed < 0.98 * v_ref
+
+
+def test_swept_wing_pk_and_roger_state_space_flutter(swept):
+    """GAFs at 41 reduced frequencies: p-k equals the k-method, within 1 % of Nastran's KE point
+    (+0.8 % measured: its three-point table is the difference); a 6-lag Roger state space within
+    0.5 % of the p-k solution."""
+    import swept15 as S
+
+    g, m, k = swept
+    ks = np.r_[0.0, np.geomspace(0.01, 3.0, 40)]
+    q = swept_dlm_gafs(g, ks)
+    gaf = TabulatedGaf(ks, q)
+    speeds = np.linspace(20.0, 200.0, 181)
+    lo = pk_method(m, np.zeros_like(m), k, gaf, speeds, S.RHO, g.b)
+    fl = next(c for c in crossings(lo) if c.kind == "flutter")
+    kk = np.geomspace(3.0, 0.05, 400)
+    ref = first_crossing(*k_method(m, k, gaf, kk, S.RHO, g.b), kk)
+    assert fl.speed == pytest.approx(ref.speed, rel=1e-3) and fl.omega == pytest.approx(ref.omega, rel=1e-3)
+    assert fl.speed == pytest.approx(S.nastran_crossing()[0], rel=0.01)
+    n = m.shape[0]
+    qc = np.concatenate([q, np.zeros((len(ks), n, 1))], axis=2)
+    fit = rfa.roger_fit(ks, qc, rfa.default_lags(3.0, 6), np.r_[np.ones(n, bool), False])
+
+    def a_of(v):
+        return coupled.modal_state_space(np.diag(m), np.zeros(n), np.diag(k), fit, 0.5 * S.RHO * v * v, v, g.b)[0]
+
+    ss = next(c for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
+    assert ss.speed == pytest.approx(fl.speed, rel=5e-3)
+
+
+def test_normal_arms_are_exact_for_rigid_motion_and_carry_the_twist_gradient():
+    """A swept beam: a rigid pitch gives h = -(x - x0), alpha = 1 at every point for both
+    arms; for any nodal field the normal arm's alpha is -dh/dx by central differences."""
+    from dzvload.aero import dlm
+    from dzvload.aero.beam import BeamElement, BeamModel
+
+    sweep, n, length, x0 = np.radians(30.0), 4, 3.0, 0.2
+    axis = np.array([np.sin(sweep), np.cos(sweep), 0.0])
+    nodes = np.array([x0, 0.0, 0.0]) + np.linspace(0, length, n + 1)[:, None] * axis
+    bm = BeamModel(nodes, [BeamElement((i, i + 1), np.array([0, 0, 1.0]), 1e9, 1e6, 2e6, 1e8) for i in range(n)])
+    rng = np.random.default_rng(3)
+    s, lever = rng.uniform(0.05, length - 0.05, 25), rng.uniform(-0.5, 0.5, 25)
+    pts = np.array([x0, 0, 0]) + s[:, None] * axis + lever[:, None] * np.array([axis[1], -axis[0], 0.0])
+    nrm = np.tile([0.0, 0.0, 1.0], (25, 1))
+    pitch = np.zeros(bm.n_dof)
+    pitch[4::6], pitch[2::6] = 1.0, -(nodes[:, 0] - x0)
+    for arm, elem in (("normal", (s // (length / n)).astype(int)),
+                      ("streamwise", np.clip((pts[:, 1] / axis[1] // (length / n)).astype(int), 0, n - 1))):
+        gk = dlm.beam_spline(bm, elem, pts, nrm, arm=arm)
+        np.testing.assert_allclose(gk[:, 0] @ pitch, -(pts[:, 0] - x0), atol=1e-14)
+        np.testing.assert_allclose(gk[:, 1] @ pitch, 1.0, atol=1e-14)
+    elem = (s // (length / n)).astype(int)
+    gk = dlm.beam_spline(bm, elem, pts, nrm, arm="normal")
+    u = rng.normal(size=bm.n_dof)
+    d = 1e-6
+    hp = dlm.beam_spline(bm, elem, pts + [d, 0, 0], nrm, arm="normal")[:, 0] @ u
+    hm = dlm.beam_spline(bm, elem, pts - [d, 0, 0], nrm, arm="normal")[:, 0] @ u
+    np.testing.assert_allclose(gk[:, 1] @ u, -(hp - hm) / (2 * d), atol=1e-7)
+    with pytest.raises(Exception, match="streamwise or normal"):
+        dlm.beam_spline(bm, elem, pts, nrm, arm="diagonal")
 
 
 def test_a_mode_without_aerodynamic_force_has_no_flutter_point(goland):

@@ -119,6 +119,22 @@ def shape_functions(xi: float, length: float) -> np.ndarray:
     return n
 
 
+def shape_function_slopes(xi: float, length: float) -> np.ndarray:
+    """Derivatives along the element axis (per metre) of the rows of :func:`shape_functions`."""
+    L = float(length)
+    dh = np.array([-6 * xi + 6 * xi**2, L * (1 - 4 * xi + 3 * xi**2),
+                   6 * xi - 6 * xi**2, L * (-2 * xi + 3 * xi**2)]) / L
+    ddh = np.array([-6 + 12 * xi, L * (-4 + 6 * xi), 6 - 12 * xi, L * (-2 + 6 * xi)]) / L**2
+    n = np.zeros((6, 12))
+    n[0, [0, 6]] = [-1 / L, 1 / L]
+    n[3, [3, 9]] = [-1 / L, 1 / L]
+    n[1, [1, 5, 7, 11]] = dh
+    n[5, [1, 5, 7, 11]] = ddh
+    n[2, [2, 4, 8, 10]] = dh * [1, -1, 1, -1]
+    n[4, [2, 4, 8, 10]] = -ddh * [1, -1, 1, -1]
+    return n
+
+
 def rigid_mass_matrix(mass: float, offset, inertia) -> np.ndarray:
     """6x6 mass matrix of a rigid body about a reference point.
 

@@ -29,7 +29,9 @@ Spline (structure -> aerodynamics): every box point is attached to the beam elem
 its strip. The element's own interpolation (linear axial and torsion, cubic Hermite
 bending, :func:`.beam.shape_functions`) gives the displacement and rotation of the beam
 axis at the point's spanwise station, and a streamwise rigid arm carries them to the
-point. The transpose maps box forces back to the nodal DOFs, so that
+point (:func:`beam_spline` also has arms normal to the axis, the beam-spline convention of
+swept-wing models such as MSC Nastran's SPLINE2; `docs/validation.md` compares the two on a
+swept wing). The transpose maps box forces back to the nodal DOFs, so that
 ``Q_hh(ik) = Phi^T G_k^T S A_jj^-1 G_j Phi`` (Eq. 9; ``S`` box area times normal).
 
 Chordwise forces follow the trim state as in :mod:`.strip` (lift tilt, lift projection by
@@ -266,12 +268,13 @@ def aircraft_mesh(ac, n_chord: int, n_span: int) -> PanelMesh:
 
 
 # --------------------------------------------------------------------------- spline
-def beam_spline(beam, elements: np.ndarray, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+def beam_spline(beam, elements: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                arm: str = "streamwise") -> np.ndarray:
     """Kinematic rows ``[h, alpha, x] = G u`` of aerodynamic points on beam elements.
 
-    Each point is carried by a streamwise rigid arm from the beam axis of its element at
-    the same spanwise station; the axis motion there is the element's own interpolation
-    (linear axial/torsion, cubic Hermite bending).
+    Each point is carried by a rigid arm from the beam axis of its element; the axis motion
+    there is the element's own interpolation (linear axial/torsion, cubic Hermite bending).
+    ``alpha`` is the streamwise slope of the interpolated surface, ``-dh/dx``.
 
     Parameters
     ----------
@@ -282,6 +285,14 @@ def beam_spline(beam, elements: np.ndarray, points: np.ndarray, normals: np.ndar
         Point coordinates [m].
     normals : array (n, 3)
         Unit surface normals (up).
+    arm : {"streamwise", "normal"}
+        ``"streamwise"``: the arm runs streamwise from the axis point at the same spanwise
+        station (the strips' convention, :mod:`.strip`); ``alpha`` is then the arm's
+        rotation. ``"normal"``: the arm is normal to the beam axis (ribs square to a swept
+        spar, the beam-spline convention of MSC Nastran's SPLINE2); on a swept axis the
+        slope then also carries the twist gradient, ``d(theta)/ds`` times the arm's
+        streamwise change of station. The projection of every point should fall on its
+        element; beyond the element's ends it is held at the nearest end.
 
     Returns
     -------
@@ -289,8 +300,10 @@ def beam_spline(beam, elements: np.ndarray, points: np.ndarray, normals: np.ndar
         Rows: ``h`` normal displacement (up), ``alpha`` rotation about the spanwise axis
         ``normal x x`` (nose up), ``x`` chordwise displacement (aft).
     """
-    from dzvload.aero.beam import element_frame, shape_functions
+    from dzvload.aero.beam import element_frame, shape_function_slopes, shape_functions
 
+    if arm not in ("streamwise", "normal"):
+        raise InputError("aero.spline_arm", arm, "streamwise or normal")
     n = len(points)
     g = np.zeros((n, 3, beam.n_dof))
     for i in range(n):
@@ -300,22 +313,34 @@ def beam_spline(beam, elements: np.ndarray, points: np.ndarray, normals: np.ndar
         r = element_frame(xa, xb, e.up)
         length = float(np.linalg.norm(xb - xa))
         d = xb - xa
-        dyz = d[1:] @ d[1:]
-        xi = float(np.clip((points[i, 1:] - xa[1:]) @ d[1:] / dyz, 0.0, 1.0)) if dyz > 0 else 0.5
+        if arm == "streamwise":
+            dyz = d[1:] @ d[1:]
+            xi = float(np.clip((points[i, 1:] - xa[1:]) @ d[1:] / dyz, 0.0, 1.0)) if dyz > 0 else 0.5
+        else:
+            xi = float(np.clip((points[i] - xa) @ d / (d @ d), 0.0, 1.0))
         axis_pt = xa + xi * d
         sf = shape_functions(xi, length)
         t = scipy.linalg.block_diag(r, r, r, r)
         gu = r.T @ sf[0:3] @ t        # (3, 12) translation of the axis point, global axes
         gt = r.T @ sf[3:6] @ t        # (3, 12) rotation
-        arm = points[i] - axis_pt
+        lever = points[i] - axis_pt
         nrm = normals[i]
         span = np.cross(nrm, _XHAT)
         span /= np.linalg.norm(span)
         idx = np.r_[6 * a:6 * a + 6, 6 * b:6 * b + 6]
-        # u_P = u_A + theta x arm  ->  d . u_P = d . u_A + theta . (arm x d)
-        g[i, 0, idx] = nrm @ gu + np.cross(arm, nrm) @ gt
-        g[i, 1, idx] = span @ gt
-        g[i, 2, idx] = _XHAT @ gu + np.cross(arm, _XHAT) @ gt
+        # u_P = u_A + theta x lever  ->  d . u_P = d . u_A + theta . (lever x d)
+        g[i, 0, idx] = nrm @ gu + np.cross(lever, nrm) @ gt
+        g[i, 2, idx] = _XHAT @ gu + np.cross(lever, _XHAT) @ gt
+        if arm == "streamwise":
+            g[i, 1, idx] = span @ gt
+        else:
+            # -dh/dx: the axis station moves by ds/dx = t.x, the lever by x - t (t.x)
+            tan = d / length
+            ds_dx = float(tan @ _XHAT) if 0.0 < xi < 1.0 else 0.0
+            sd = shape_function_slopes(xi, length)
+            du, dt = r.T @ sd[0:3] @ t, r.T @ sd[3:6] @ t
+            dlever = _XHAT - ds_dx * tan
+            g[i, 1, idx] = -(ds_dx * (nrm @ du + np.cross(lever, nrm) @ dt) + np.cross(dlever, nrm) @ gt)
     return g
 
 
