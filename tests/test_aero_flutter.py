@@ -359,16 +359,16 @@ def test_exact_response_is_the_state_space_when_given_the_fit_as_gafs(bwb_chain,
     """The harmonic solution of verify.exact_response, fed the rational fit in place of the GAFs,
     is the state space's frequency response (to 1e-7 of each output's peak; 1.4e-8 measured, the
     rounding of the 1172-state model's Schur solve): the comparison measures the fit and nothing else."""
-    from dzvload.aero import pipeline, verify
+    from dzvload.aero import gafs, verify
 
     ac, m = bwb_chain[1], bwb_build(4)
     w = np.geomspace(0.2, 30.0, 25)
 
     def fitted(_ac, _modal, _trim):
         ks = np.asarray(_ac.config.aero.k, float)
-        return pipeline.Gaf(ks, m.fit.evaluate(ks), m.load_fit.evaluate(ks))
+        return gafs.Gaf(ks, m.fit.evaluate(ks), m.load_fit.evaluate(ks))
 
-    monkeypatch.setattr(pipeline, "compute_gaf", fitted)
+    monkeypatch.setattr(gafs, "compute_gaf", fitted)
     ex = verify.exact_response(ac, m, w)
     ss = coupled.freqresp(m.full.A, m.full.B, m.full.C, m.full.D, w)[:, :, 0]
     for j, name in enumerate(coupled.OUTPUT_NAMES):
@@ -412,6 +412,55 @@ def test_model_build_checks_its_plant_and_strict_refuses_a_misfit(tmp_path, caps
     err = capsys.readouterr().err.strip()
     assert exc.value.code == 2 and len(err.splitlines()) == 1 and "--strict: nothing written" in err
     assert not strict.exists()
+
+
+def test_model_build_searches_the_lag_count_that_passes_its_check(tmp_path, capsys):
+    """``rfa.n_lag: auto`` on the packaged aircraft (Roger's fit, mass case 4): counts of
+    LAG_LADDER until the full state space passes; every count before the chosen one fails
+    the check, the chosen one passes and is the one the build's own check then measures
+    (2, 4, 6 lags: 59, 32, 14 % response error; 8 lags: 4.5 %, measured)."""
+    import yaml
+
+    from dzvload.aero import config as cfgmod
+    from dzvload.aero import verify
+    from dzvload.aero.pipeline import LAG_LADDER
+
+    raw = yaml.safe_load(open(cfgmod.default_config_path()))
+    raw["rfa"] = {"method": "roger", "n_lag": "auto"}
+    path = tmp_path / "auto.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "build", "--config", str(path), "--mass-case", "4", "--json"])
+    cap = capsys.readouterr()
+    assert exc.value.code == 0 and "warning" not in cap.err
+    case = json.loads(cap.out)["cases"][0]
+    trials = case["rfa_lag_search"]
+    assert [t["n_lag"] for t in trials] == list(LAG_LADDER[:len(trials)]) and len(trials) >= 2
+    assert all(not t["passed"] and t["response_error_max"] > verify.RESPONSE_TOLERANCE for t in trials[:-1])
+    assert trials[-1]["passed"] and case["rfa_n_lag"] == trials[-1]["n_lag"]
+    assert case["check"]["response_error_max"] == pytest.approx(trials[-1]["response_error_max"], abs=1e-6)
+    assert case["check"]["response_error_max"] <= verify.RESPONSE_TOLERANCE and not case["check"]["problems"]
+    assert case["states_full"] == 4 + 2 * raw["modes"]["n_elastic"] + case["rfa_n_lag"] * (raw["modes"]["n_elastic"] + 4)
+
+
+@pytest.mark.parametrize("rfa, message", [
+    ({"method": "roger", "n_lag": "some"}, "rfa.n_lag: 'some' - a count from 1 to 40, or auto"),
+    ({"method": "roger", "n_lag": 0}, "rfa.n_lag: 0 - a count from 1 to 40, or auto"),
+    ({"method": "roger", "n_lag": "auto", "lags": [0.1, 0.4]}, "lags are given, so their count is fixed"),
+])
+def test_a_bad_lag_count_names_its_yaml_path(tmp_path, capsys, rfa, message):
+    import yaml
+
+    from dzvload.aero import config as cfgmod
+
+    raw = yaml.safe_load(open(cfgmod.default_config_path()))
+    raw["rfa"] = rfa
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "build", "--config", str(path), "--mass-case", "4"])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and len(err.splitlines()) == 1 and message in err and "Traceback" not in err
 
 
 def test_schur_frequency_response_equals_the_per_frequency_solve():

@@ -84,11 +84,9 @@ def _row_gaf(ac, m, rows, ks):
 
 def _slopes(ac, m, rows):
     """The chain's fixed quasi-steady slopes of the modal rows, and the same slopes for ``rows``."""
-    from dzvload.aero import pipeline
+    from dzvload.aero.gafs import quasi_steady_slopes
 
-    if not hasattr(pipeline, "quasi_steady_slopes"):
-        return None, None
-    s_hh, _ = pipeline.quasi_steady_slopes(ac, m.modal, m.trim)
+    s_hh, _ = quasi_steady_slopes(ac, m.modal, m.trim)
     cols = np.flatnonzero(np.all(np.isfinite(s_hh), axis=0))
     h = 1e-4
     tiny = _row_gaf(ac, m, rows, [0.0, h, 2.0 * h])

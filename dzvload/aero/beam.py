@@ -95,6 +95,24 @@ def element_stiffness(length: float, ea: float, gj: float, ei2: float, ei3: floa
     return k
 
 
+def _hermite(xi: float, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite weights of (v_a, r_a, v_b, r_b) at ``xi`` and their derivative per metre."""
+    h = np.array([1 - 3 * xi**2 + 2 * xi**3, L * (xi - 2 * xi**2 + xi**3),
+                  3 * xi**2 - 2 * xi**3, L * (-(xi**2) + xi**3)])
+    dh = np.array([-6 * xi + 6 * xi**2, L * (1 - 4 * xi + 3 * xi**2),
+                   6 * xi - 6 * xi**2, L * (-2 * xi + 3 * xi**2)]) / L
+    return h, dh
+
+
+def _section_rows(linear, h, dh) -> np.ndarray:
+    """Rows u1, u2, u3, r1, r2, r3 from the axial/torsion weights and the bending weights ``h``, ``dh``."""
+    n = np.zeros((6, 12))
+    n[0, [0, 6]] = n[3, [3, 9]] = linear
+    n[1, [1, 5, 7, 11]], n[5, [1, 5, 7, 11]] = h, dh
+    n[2, [2, 4, 8, 10]], n[4, [2, 4, 8, 10]] = h * [1, -1, 1, -1], -dh * [1, -1, 1, -1]
+    return n
+
+
 def shape_functions(xi: float, length: float) -> np.ndarray:
     """Section displacement and rotation at ``xi`` in [0, 1] from the 12 element DOFs.
 
@@ -104,35 +122,14 @@ def shape_functions(xi: float, length: float) -> np.ndarray:
         Rows u1, u2, u3, r1, r2, r3 of the section (local axes); linear axial/torsion,
         cubic Hermite bending with r3 = dv/dx and r2 = -dw/dx.
     """
-    L = float(length)
-    h = np.array([1 - 3 * xi**2 + 2 * xi**3, L * (xi - 2 * xi**2 + xi**3),
-                  3 * xi**2 - 2 * xi**3, L * (-(xi**2) + xi**3)])
-    dh = np.array([-6 * xi + 6 * xi**2, L * (1 - 4 * xi + 3 * xi**2),
-                   6 * xi - 6 * xi**2, L * (-2 * xi + 3 * xi**2)]) / L
-    n = np.zeros((6, 12))
-    n[0, [0, 6]] = [1 - xi, xi]
-    n[3, [3, 9]] = [1 - xi, xi]
-    n[1, [1, 5, 7, 11]] = h
-    n[5, [1, 5, 7, 11]] = dh
-    n[2, [2, 4, 8, 10]] = h * [1, -1, 1, -1]
-    n[4, [2, 4, 8, 10]] = -dh * [1, -1, 1, -1]
-    return n
+    return _section_rows([1 - xi, xi], *_hermite(xi, float(length)))
 
 
 def shape_function_slopes(xi: float, length: float) -> np.ndarray:
     """Derivatives along the element axis (per metre) of the rows of :func:`shape_functions`."""
     L = float(length)
-    dh = np.array([-6 * xi + 6 * xi**2, L * (1 - 4 * xi + 3 * xi**2),
-                   6 * xi - 6 * xi**2, L * (-2 * xi + 3 * xi**2)]) / L
     ddh = np.array([-6 + 12 * xi, L * (-4 + 6 * xi), 6 - 12 * xi, L * (-2 + 6 * xi)]) / L**2
-    n = np.zeros((6, 12))
-    n[0, [0, 6]] = [-1 / L, 1 / L]
-    n[3, [3, 9]] = [-1 / L, 1 / L]
-    n[1, [1, 5, 7, 11]] = dh
-    n[5, [1, 5, 7, 11]] = ddh
-    n[2, [2, 4, 8, 10]] = dh * [1, -1, 1, -1]
-    n[4, [2, 4, 8, 10]] = -ddh * [1, -1, 1, -1]
-    return n
+    return _section_rows([-1 / L, 1 / L], _hermite(xi, L)[1], ddh)
 
 
 def rigid_mass_matrix(mass: float, offset, inertia) -> np.ndarray:

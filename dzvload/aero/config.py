@@ -169,8 +169,23 @@ class AeroCfg(_Strict):
 
 class RfaCfg(_Strict):
     method: Literal["minimum_state", "roger"] = "minimum_state"
-    n_lag: int = Field(8, ge=1, le=40)
+    n_lag: Union[Literal["auto"], int] = Field(
+        8, description="lag roots of the fit, 1 to 40; auto: the fewest of dzvload.aero.pipeline.LAG_LADDER "
+        "whose state space passes the build's check against its GAFs")
     lags: Optional[list[float]] = Field(None, description="lag roots [-]; default spread over the k range")
+
+    @field_validator("n_lag", mode="before")
+    @classmethod
+    def _count(cls, v):
+        if v == "auto" or (type(v) is int and 1 <= v <= 40):
+            return v
+        raise ValueError("a count from 1 to 40, or auto")
+
+    @model_validator(mode="after")
+    def _lags_or_auto(self):
+        if self.n_lag == "auto" and self.lags:
+            raise ValueError("lags are given, so their count is fixed: drop them or give n_lag as a number")
+        return self
 
 
 class MassCase(_Strict):

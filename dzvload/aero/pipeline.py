@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -11,20 +11,11 @@ from dzvload.aero import coupled, rfa
 from dzvload.aero.aircraft import Aircraft, build_aircraft, case_modes, cut_resultant
 from dzvload.aero.beam import ModalModel
 from dzvload.aero.config import AircraftFem, MassCase
+from dzvload.aero.gafs import Gaf, compute_gaf, quasi_steady_slopes
 from dzvload.aero.reduce import Reduction, reduce_keep, reduce_modal, response_error
-from dzvload.aero.strip import generalized_aic
 from dzvload.aero.trim import TrimResult, element_cut_rows, trim
 from dzvload.errors import InputError
 from dzvload.models.statespace import Plant
-
-
-@dataclass
-class Gaf:
-    """Generalised aerodynamic forces per dynamic pressure at the reduced frequencies (Eq. 9)."""
-
-    k: np.ndarray
-    q_hh: np.ndarray     # (n_k, n_modes, n_modes + 1): modes then elevator column
-    q_load: np.ndarray   # (n_k, 6, n_modes + 1): aerodynamic cut loads
 
 
 @dataclass
@@ -43,74 +34,34 @@ class MassCaseModel:
     reduced: Reduction | None
     rom_error: dict[str, float] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
+    lag_search: list[LagTrial] = field(default_factory=list)   # ``rfa.n_lag: auto``: the counts tried
 
 
-def compute_gaf(ac: Aircraft, modal: ModalModel, tr: TrimResult | None) -> Gaf:
-    """GAFs of the modes and the elevator, and of the cut loads, at the configured k (Eq. 8-9).
+@dataclass(frozen=True)
+class LagTrial:
+    """One lag count of an ``rfa.n_lag: auto`` build and its full state space against the GAFs."""
 
-    ``aero.method``: ``strip`` (Theodorsen strips, :mod:`.strip`) or ``dlm`` (doublet
-    lattice, :mod:`.dlm`, needs the optional ``panelaero`` package).
-    """
-    if ac.config.aero.method == "dlm":
-        from dzvload.aero import dlm
-
-        return Gaf(*dlm.aircraft_gaf(ac, modal, tr))
-    ks = np.asarray(ac.config.aero.k, float)
-    kin_m = np.einsum("nid,dm->nim", ac.strips.kin, modal.phi)
-    r_out = cut_resultant(ac.beam, ac.outboard_nodes, ac.cut_node)
-    kin_l = np.einsum("nid,ld->nil", ac.strips.kin, r_out)
-    kin_out = np.concatenate([kin_m, kin_l], axis=2)
-    trim_kw = {} if tr is None else dict(trim_lift=tr.strip_lift, trim_drag=tr.strip_drag, alpha0=tr.alpha)
-    nm = modal.n_modes
-    q_hh = np.zeros((len(ks), nm, nm + 1), complex)
-    q_l = np.zeros((len(ks), 6, nm + 1), complex)
-    for i, k in enumerate(ks):
-        qi, qc, _, _ = generalized_aic(ac.strips, float(k), ac.b_ref, kin_in=kin_m, kin_out=kin_out, **trim_kw)
-        q_hh[i, :, :nm] = qi[:nm]
-        q_hh[i, :, nm] = qc[:nm]
-        q_l[i, :, :nm] = qi[nm:]
-        q_l[i, :, nm] = qc[nm:]
-    return Gaf(ks, q_hh, q_l)
-
-
-def quasi_steady_slopes(ac: Aircraft, modal: ModalModel, tr: TrimResult | None, h: float = 1e-4,
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Exact slopes ``dQ/dp`` at ``p = 0`` of the rigid translation columns (Tx, Tz), NaN elsewhere.
-
-    A rigid translation acts on the aerodynamics through its velocity only, so its GAF
-    column is ``Q(ik) = ik S(k)`` with a finite quasi-steady limit ``S(0)`` (for Tz: the
-    lift and moment of a uniform angle of attack ``-z'/V``, and the trim-lift tilt, i.e.
-    the ``g theta`` term of the flight-path equations). It is taken from the GAFs at two
-    tiny reduced frequencies, ``S = 2 Im Q(h)/h - Im Q(2h)/(2h)`` (Richardson; the
-    circulatory lag ``C(k) = 1 - pi k/2 + ...`` then leaves an ``O(h^2 log h)`` error).
-    Rotation and elastic columns stay free (their circulatory slope has Theodorsen's
-    ``k log k`` term, no finite limit).
-
-    Returns
-    -------
-    slope_hh : array (n_modes, n_modes + 1), slope_load : array (6, n_modes + 1)
-    """
-    aero = ac.config.aero.model_copy(update={"k": [0.0, h, 2.0 * h]})
-    tiny = compute_gaf(replace(ac, config=ac.config.model_copy(update={"aero": aero})), modal, tr)
-    cols = [modal.rigid_names.index(n) for n in ("Tx", "Tz")]
-
-    def slope(qq):
-        out = np.full(qq.shape[1:], np.nan)
-        out[:, cols] = 2.0 * qq[1][:, cols].imag / h - qq[2][:, cols].imag / (2.0 * h)
-        return out
-
-    return slope(tiny.q_hh), slope(tiny.q_load)
+    n_lag: int
+    response_error: float      # worst output's largest difference, in parts of its peak (NaN: not built)
+    worst_output: str
+    flutter_error: float       # relative flutter-speed difference from the p-k solution (0: neither flutters)
+    passed: bool
+    problem: str = ""          # why the fit could not be built, if it could not
 
 
 def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None = None,
-            ) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
+            n_lag: int | None = None) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
     """Minimum-state (or Roger) fit of the GAFs and, with the same lags and E, the cut loads (Eq. 10).
 
     ``slopes`` = (GAF, cut-load) slopes at ``p = 0`` to match exactly
-    (:func:`quasi_steady_slopes`), NaN in free columns.
+    (:func:`quasi_steady_slopes`), NaN in free columns. ``n_lag`` replaces the configured
+    count (needed when it is ``auto``).
     """
     cfg = ac.config.rfa
-    lags = np.asarray(cfg.lags, float) if cfg.lags else rfa.default_lags(float(gaf.k.max()), cfg.n_lag)
+    count = cfg.n_lag if n_lag is None else n_lag
+    if count == "auto":
+        raise InputError("rfa.n_lag", count, "a number here (build_case searches LAG_LADDER for auto)")
+    lags = np.asarray(cfg.lags, float) if cfg.lags else rfa.default_lags(float(gaf.k.max()), count)
     nm = gaf.q_hh.shape[1]
     dcols = np.r_[np.ones(nm, bool), False]
     s_hh, s_load = (None, None) if slopes is None else slopes
@@ -121,6 +72,74 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
                 rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load))
     fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
     return fit, rfa.fit_rows(fit, gaf.k, gaf.q_load, slope0=s_load)
+
+
+#: Lag counts an ``rfa.n_lag: auto`` build tries, fewest first: the first whose full state space
+#: passes the build's check (:data:`.verify.RESPONSE_TOLERANCE`, :data:`.verify.FLUTTER_TOLERANCE`)
+#: is taken, else the one nearest to passing.
+LAG_LADDER = (2, 4, 6, 8, 10, 12, 16, 20)
+
+
+def fitted(ac: Aircraft, gaf: Gaf, slopes, n_lag: int | None = None) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
+    """:func:`fit_gaf`, and for a minimum-state fit the cut-load rows made consistent with the modal rows."""
+    fit, load_fit = fit_gaf(ac, gaf, slopes, n_lag)
+    if fit.kind != "roger":
+        # minimum-state: cut-load rows weighted like the modal rows, force summation in equilibrium
+        # with the modes (the modal rows refitted with them when the row problem has many
+        # near-equal solutions)
+        fit, load_fit = coupled.consistent_fit(fit, gaf.k, gaf.q_hh, gaf.q_load, *slopes)
+    return fit, load_fit
+
+
+def state_space(ac: Aircraft, modal: ModalModel, fit, load_fit, keep_positions: bool = False) -> Plant:
+    """The coupled state space of Eq. 11-16 at the flight point."""
+    r_out = cut_resultant(ac.beam, ac.outboard_nodes, ac.cut_node)
+    inertia_cut = r_out @ modal.mass_matrix @ modal.phi
+    sensor_z = {key: modal.phi[6 * ac.sensor_nodes[key] + 2] for key in ("cg", "tip")}
+    fl = ac.flight
+    damp = 2.0 * modal.damping * modal.omega * modal.modal_mass
+    return coupled.build(modal.modal_mass, damp, modal.modal_stiffness, fit, load_fit, inertia_cut, sensor_z,
+                         fl.dynamic_pressure, fl.speed, ac.b_ref, modal.n_rigid, keep_positions)
+
+
+def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult, gaf: Gaf, slopes,
+                keep_positions: bool = False):
+    """``rfa.n_lag: auto``: fits with the counts of :data:`LAG_LADDER` until the full state space
+    agrees with the GAFs (the build's check, :mod:`.verify`, on the full state space).
+
+    Returns the chosen ``(fit, load_fit, full)`` and every :class:`LagTrial`.
+    """
+    from dzvload.aero import verify
+    from dzvload.errors import ModelError
+
+    w = verify.response_grid()
+    exact, reuse, trials, best = None, None, [], None
+    for n in LAG_LADDER:
+        try:
+            fit, load_fit = fitted(ac, gaf, slopes, n)
+            full = state_space(ac, modal, fit, load_fit, keep_positions)
+        except ModelError as exc:
+            trials.append(LagTrial(n, float("nan"), "", float("nan"), False, str(exc)))
+            continue
+        m = MassCaseModel(case, modal, tr, gaf, fit, load_fit, rfa.fit_error(fit, gaf.k, gaf.q_hh),
+                          rfa.fit_error(load_fit, gaf.k, gaf.q_load), full, None)
+        if exact is None:
+            exact = verify.exact_response(ac, m, w)     # the GAFs' response: the same for every count
+        resp = verify.response_errors(exact, w, full)
+        reuse = verify.flutter_comparison(ac, m, reuse=reuse)
+        worst = max(resp, key=resp.get)
+        flut = reuse.flutter_error
+        ok = resp[worst] <= verify.RESPONSE_TOLERANCE and flut <= verify.FLUTTER_TOLERANCE
+        trials.append(LagTrial(n, resp[worst], worst, flut, ok))
+        score = max(resp[worst] / verify.RESPONSE_TOLERANCE, flut / verify.FLUTTER_TOLERANCE)
+        if best is None or score < best[0]:
+            best = (score, fit, load_fit, full)
+        if ok:
+            break
+    if best is None:
+        raise ModelError("rfa.n_lag", "auto", "no lag count of " + ", ".join(map(str, LAG_LADDER))
+                         + " gives a state space: " + trials[-1].problem)
+    return best[1], best[2], best[3], trials
 
 
 #: Before a balanced reduction, the elastic modes whose in-vacuo frequency exceeds this many
@@ -167,22 +186,16 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     gaf = compute_gaf(ac, modal, tr)
     slopes = quasi_steady_slopes(ac, modal, tr)
     t3 = time.perf_counter()
-    fit, load_fit = fit_gaf(ac, gaf, slopes)
-    if fit.kind != "roger":
-        # minimum-state: cut-load rows weighted like the modal rows, force summation in equilibrium
-        # with the modes (the modal rows refitted with them when the row problem has many
-        # near-equal solutions)
-        fit, load_fit = coupled.consistent_fit(fit, gaf.k, gaf.q_hh, gaf.q_load, *slopes)
+    trials: list[LagTrial] = []
+    if cfg.rfa.n_lag == "auto":
+        fit, load_fit, full, trials = search_lags(ac, case, modal, tr, gaf, slopes, keep_positions)
+    else:
+        fit, load_fit = fitted(ac, gaf, slopes)
     ferr = rfa.fit_error(fit, gaf.k, gaf.q_hh)
     lerr = rfa.fit_error(load_fit, gaf.k, gaf.q_load)
     t4 = time.perf_counter()
-    r_out = cut_resultant(ac.beam, ac.outboard_nodes, ac.cut_node)
-    inertia_cut = r_out @ modal.mass_matrix @ modal.phi
-    sensor_z = {key: modal.phi[6 * ac.sensor_nodes[key] + 2] for key in ("cg", "tip")}
-    fl = ac.flight
-    damp = 2.0 * modal.damping * modal.omega * modal.modal_mass
-    full = coupled.build(modal.modal_mass, damp, modal.modal_stiffness, fit, load_fit, inertia_cut, sensor_z,
-                         fl.dynamic_pressure, fl.speed, ac.b_ref, modal.n_rigid, keep_positions)
+    if not trials:
+        full = state_space(ac, modal, fit, load_fit, keep_positions)
     t5 = time.perf_counter()
     red, err = None, {}
     if reduce_states is not None:
@@ -200,7 +213,7 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     t6 = time.perf_counter()
     timings = {"modes": t1 - t0, "trim": t2 - t1, "gaf": t3 - t2, "rfa": t4 - t3, "state_space": t5 - t4,
                "reduce": t6 - t5, "total": t6 - t0}
-    return MassCaseModel(case, modal, tr, gaf, fit, load_fit, ferr, lerr, full, red, err, timings)
+    return MassCaseModel(case, modal, tr, gaf, fit, load_fit, ferr, lerr, full, red, err, timings, trials)
 
 
 def kept_states(full, fit_kind: str) -> list[str]:

@@ -122,7 +122,8 @@ def speed_grid(flight_speed: float, spec: str | None = None) -> np.ndarray:
     return np.linspace(lo, hi, n)
 
 
-def flutter_comparison(ac, m, speeds=None, n_elastic: int = N_ELASTIC) -> FlutterComparison:
+def flutter_comparison(ac, m, speeds=None, n_elastic: int = N_ELASTIC,
+                       reuse: FlutterComparison | None = None) -> FlutterComparison:
     """Flutter of the built mass case ``m`` (:class:`dzvload.aero.pipeline.MassCaseModel`).
 
     Parameters
@@ -135,6 +136,9 @@ def flutter_comparison(ac, m, speeds=None, n_elastic: int = N_ELASTIC) -> Flutte
         Airspeeds [m/s] (default :func:`speed_grid`).
     n_elastic : int
         Elastic modes in both solutions (at most the model's).
+    reuse : FlutterComparison, optional
+        A comparison of the same modes and GAFs (another fit of them) whose p-k and k-method
+        solutions are taken as they are: only the state space is solved again.
     """
     modal = m.modal
     nr, nm = modal.n_rigid, modal.n_modes
@@ -154,7 +158,11 @@ def flutter_comparison(ac, m, speeds=None, n_elastic: int = N_ELASTIC) -> Flutte
     ignored = tuple(names[j] for j in keep if j >= nr and not aero[j])
     if not branches:
         raise ModelError("modes", n_elastic, "no elastic mode with an aerodynamic force")
-    pk = pk_method(mass, damp, stiff, gaf, speeds, rho, b, branches=branches, labels=[names[j] for j in branches])
+    if reuse is not None and np.array_equal(reuse.speeds, speeds):
+        pk = reuse.pk
+    else:
+        reuse = None
+        pk = pk_method(mass, damp, stiff, gaf, speeds, rho, b, branches=branches, labels=[names[j] for j in branches])
     fit = m.fit.restrict(keep, np.r_[keep, nm])    # the control column stays (Eq. 12 needs it)
 
     def a_of(v):
@@ -167,12 +175,15 @@ def flutter_comparison(ac, m, speeds=None, n_elastic: int = N_ELASTIC) -> Flutte
     rest = [z for z in lam if z.imag >= 0.0 and z.real > 1e-9 * max(abs(z), 1.0)
             and not np.any(np.isclose(z, tracked, rtol=1e-12, atol=0.0))]
     ks = np.geomspace(gaf.k_max, gaf.k_floor, 200)
-    try:
-        sp, om, g = k_method(np.diag(mass), np.diag(stiff), gaf, ks, rho, b)
-        kpt = first_crossing(sp, om, g, ks)
-        kpt = kpt if speeds[0] <= kpt.speed <= speeds[-1] else None
-    except ModelError:
-        kpt = None
+    if reuse is not None:
+        kpt = reuse.k_method
+    else:
+        try:
+            sp, om, g = k_method(np.diag(mass), np.diag(stiff), gaf, ks, rho, b)
+            kpt = first_crossing(sp, om, g, ks)
+            kpt = kpt if speeds[0] <= kpt.speed <= speeds[-1] else None
+        except ModelError:
+            kpt = None
     return FlutterComparison(m.case.number, speeds, float(ac.flight.speed), pk, ss, kpt, ignored,
                              np.array(sorted(rest, key=lambda z: -z.real)), gaf.k_max)
 
@@ -190,7 +201,7 @@ def exact_response(ac, m, w) -> np.ndarray:
 
     No rational fit: at each ``omega`` the GAFs of the modes and the wing-root loads are
     computed at ``k = omega b / V`` by the aircraft's own aerodynamics
-    (:func:`dzvload.aero.pipeline.compute_gaf`) and the harmonic equations solved,
+    (:func:`dzvload.aero.gafs.compute_gaf`) and the harmonic equations solved,
     ``[-omega^2 M + i omega C + K - q Q(ik)] eta = q Q_c(ik) delta`` (Eq. 9, 11), with the
     outputs of Eq. 16: ``alpha = Ry - i omega Tz / V``, ``q = i omega Ry``, ``theta = Ry``,
     accelerations ``-omega^2 phi_z eta`` and loads ``q Q_load(ik) [eta; delta] + omega^2 I eta``
@@ -200,7 +211,7 @@ def exact_response(ac, m, w) -> np.ndarray:
     from dataclasses import replace
 
     from dzvload.aero.aircraft import cut_resultant
-    from dzvload.aero.pipeline import compute_gaf
+    from dzvload.aero.gafs import compute_gaf
 
     w = np.asarray(w, float)
     v, q, b = ac.flight.speed, ac.flight.dynamic_pressure, ac.b_ref

@@ -41,6 +41,25 @@ def _out_paths(out: Path, numbers: list[int]) -> list[Path]:
     return [out.with_name(f"{out.stem}_mc{n}{out.suffix}") for n in numbers]
 
 
+def _finite(x: float):
+    """A rounded float for JSON, None for NaN or infinity (not built; flutter by one method only)."""
+    import math
+
+    return round(float(x), 6) if math.isfinite(x) else None
+
+
+def _search_text(r: dict) -> str:
+    def one(t):
+        if t["response_error_max"] is None and t.get("problem"):
+            return f"{t['n_lag']}: not built"
+        fl = "flutter by one method only" if t["flutter_speed_difference"] is None else \
+            f"flutter {t['flutter_speed_difference']:.1%}"
+        return f"{t['n_lag']}: {t['response_error_max']:.1%} ({t['response_error_worst_output']}), {fl}"
+
+    return (f"mass case {r['mass_case']}: rfa.n_lag auto chose {r['rfa_n_lag']} lags (tried "
+            + "; ".join(one(t) for t in r["rfa_lag_search"]) + ")")
+
+
 def case_report(ac, m) -> dict:
     """JSON-friendly summary of one built mass case (SI units)."""
     import numpy as np
@@ -56,12 +75,18 @@ def case_report(ac, m) -> dict:
         "states_full": m.full.n_states,
         "states_reduced": None if m.reduced is None else m.reduced.model.n_states,
         "eta_z_peaks_rad_s": [round(w, 4) for w, _ in peaks],
+        "rfa_n_lag": int(len(np.unique(m.fit.lags))),    # lag roots (a Roger fit repeats them per column)
         "rfa_error_total": round(m.fit_error.total, 6),
         "rfa_load_error_total": round(m.load_fit_error.total, 6),
         "unstable_poles": [[round(float(z.real), 5), round(float(z.imag), 5)]
                            for z in np.linalg.eigvals(m.full.A) if z.real > 0 and z.imag >= 0],
         "build_time_s": round(m.timings["total"], 3),
     }
+    if m.lag_search:
+        out["rfa_lag_search"] = [{"n_lag": t.n_lag, "response_error_max": _finite(t.response_error),
+                                  "response_error_worst_output": t.worst_output or None,
+                                  "flutter_speed_difference": _finite(t.flutter_error), "passed": t.passed,
+                                  **({"problem": t.problem} if t.problem else {})} for t in m.lag_search]
     if m.reduced is not None:
         out["rom_error_max"] = round(max(m.rom_error.values()), 6)
         out["rom_error_eta_z"] = round(m.rom_error["eta_z_law"], 6)
@@ -236,6 +261,9 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
               flutter_text(r) if check else "-", r["build_time_s"]] for r in rows]
     typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, q {ac.flight.dynamic_pressure:.0f} Pa, V {ac.flight.speed:.2f} m/s")
     typer.echo(tabulate(table, headers=head))
+    for r in rows:
+        if "rfa_lag_search" in r:
+            typer.echo(_search_text(r))
     for r in rows:
         if "sas_gains" in r:
             g = r["sas_gains"]
