@@ -279,3 +279,31 @@ def test_bwb_steady_lift_slope_and_gaf_shapes():
     assert cla == pytest.approx(ac.cl_alpha["wing"], rel=0.2)
     # a rigid heave acts through its velocity only: no steady force, Q ~ ik at small k
     assert np.allclose(q_hh[0, :, i_tz], 0.0, atol=1e-9 * abs(q_hh[0, i_tz, i_ry]))
+
+
+def test_dlm_trim_is_in_equilibrium_by_its_box_forces():
+    """``aero.method: dlm``: the 1 g trim from the doublet lattice's steady solution. From the
+    boxes' own forces (normal force at the force point, the mesh's normals and positions):
+    lift balances the weight and the pitching moment about the CG vanishes; the wing-root
+    loads by force summation equal the element forces (mode displacement, all modes); the
+    boxes' lift sums to the strips'."""
+    from dzvload.aero.aircraft import case_modes
+    from dzvload.aero.trim import trim
+
+    cfg = cfgmod.load()
+    cfg = cfg.model_copy(update={"aero": cfg.aero.model_copy(update={"method": "dlm", "dlm_panels": (6, 1)})})
+    ac = build_aircraft(cfg)
+    full = case_modes(ac, cfg.mass_cases[3])
+    tr = trim(ac, full)
+    mesh = dlm.dlm_model(ac).mesh
+    q = ac.flight.dynamic_pressure
+    force = q * tr.box_lift[:, None] * mesh.normal                      # [N] at the force points
+    assert force[:, 2].sum() == pytest.approx(tr.weight, rel=1e-9)
+    arm = mesh.force_point - full.cg
+    assert abs(np.cross(arm, force)[:, 1].sum()) < 1e-9 * tr.weight * ac.config.reference.chord
+    assert np.allclose(np.bincount(mesh.strip, weights=tr.box_lift, minlength=ac.strips.n), tr.strip_lift, rtol=1e-12)
+    scale = np.max(np.abs(tr.loads_force_summation))
+    assert np.allclose(tr.loads_force_summation, tr.loads_mode_displacement, rtol=0, atol=1e-5 * scale)
+    # the doublet lattice's trim differs from the strips' (less elevator power, less lift inboard)
+    strip = trim(build_aircraft(cfgmod.load()), full)
+    assert tr.elevator != pytest.approx(strip.elevator, rel=0.1)

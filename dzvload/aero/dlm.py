@@ -35,8 +35,9 @@ swept wing). The transpose maps box forces back to the nodal DOFs, so that
 ``Q_hh(ik) = Phi^T G_k^T S A_jj^-1 G_j Phi`` (Eq. 9; ``S`` box area times normal).
 
 Chordwise forces follow the trim state as in :mod:`.strip` (lift tilt, lift projection by
-the trim angle of attack, airspeed change), with each strip's trim lift spread over its
-boxes like the steady angle-of-attack loading and its drag by area.
+the trim angle of attack, airspeed change), with each box's lift from the doublet-lattice
+trim (:func:`dzvload.aero.trim.trim`; a strip trim's lift is spread over the boxes like the
+steady angle-of-attack loading) and each strip's drag spread by area.
 """
 
 from __future__ import annotations
@@ -555,7 +556,8 @@ def aircraft_gaf(ac, modal, tr=None) -> tuple[np.ndarray, np.ndarray, np.ndarray
     modal : ModalModel
         Modes of the mass case (rigid Tx, Tz, Ry first).
     tr : TrimResult, optional
-        Trim state for the chordwise terms (strip trim lift and drag spread over the boxes).
+        Trim state for the chordwise terms: the boxes' trim lift (a strip trim's spread over
+        them like the steady loading) and the strips' drag spread by area.
 
     Returns
     -------
@@ -577,8 +579,9 @@ def aircraft_gaf(ac, modal, tr=None) -> tuple[np.ndarray, np.ndarray, np.ndarray
     trim_kw = {}
     if tr is not None:
         strip = dm.mesh.strip
-        trim_kw = dict(trim_lift=np.asarray(tr.strip_lift)[strip] * dm.lift_share,
-                       trim_drag=np.asarray(tr.strip_drag)[strip] * dm.area_share, alpha0=tr.alpha)
+        # a doublet-lattice trim gives each box's lift; a strip trim's is spread like the steady loading
+        lift = tr.box_lift if tr.box_lift is not None else np.asarray(tr.strip_lift)[strip] * dm.lift_share
+        trim_kw = dict(trim_lift=lift, trim_drag=np.asarray(tr.strip_drag)[strip] * dm.area_share, alpha0=tr.alpha)
     nm = modal.n_modes
     q_hh = np.zeros((len(ks), nm, nm + 1), complex)
     q_l = np.zeros((len(ks), 6, nm + 1), complex)

@@ -8,6 +8,8 @@ the elastic modes are mass-orthogonal to the rigid translation: inertia relief).
 Thrust balances drag and is not modelled. The cut loads follow by force summation
 (aero + gravity on the grids outboard of the cut) and, independently, by the mode
 displacement method (element stiffness forces at the cut); with all modes they agree.
+The steady aerodynamics are the configured method's: Theodorsen strips at k = 0, or with
+``aero.method: dlm`` the doublet lattice's steady (vortex-lattice) solution on its boxes.
 With fewer modes force summation equals the mode-acceleration recovery
 (:func:`mode_acceleration_rows`), the mode-displacement one misses the static part of the
 modes left out. Modes from files carry no element stiffness: no mode-displacement loads.
@@ -53,6 +55,9 @@ class TrimResult:
         Half-model weight [N].
     nodal_force : array (n_dof,)
         External nodal loads at trim, aerodynamic + gravity [N, N m] (self-equilibrated).
+    box_lift : array (n_box,) or None
+        With the doublet lattice (``aero.method: dlm``): the normal force of every box per
+        dynamic pressure [m^2] (the strips' ``strip_lift`` are their sums).
     """
 
     alpha: float
@@ -67,6 +72,7 @@ class TrimResult:
     loads_mode_displacement: np.ndarray | None
     weight: float
     nodal_force: np.ndarray | None = None
+    box_lift: np.ndarray | None = None
 
 
 def incidence_loads(ac: Aircraft) -> tuple[np.ndarray, np.ndarray]:
@@ -129,11 +135,16 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     phi = modal.phi
     nr = modal.n_rigid
     i_tz, i_ry = modal.rigid_names.index("Tz"), modal.rigid_names.index("Ry")
-    kin_m = np.einsum("nid,dm->nim", ac.strips.kin, phi)
-    q0, qc0, f_m, fc = generalized_aic(ac.strips, 0.0, ac.b_ref, kin_in=kin_m)
-    q0, qc0 = q0.real, qc0.real
-    f_inc, nodal_inc = incidence_loads(ac)
-    g_inc = phi.T @ nodal_inc
+    dlm_steady = None
+    if ac.config.aero.method == "dlm":
+        dlm_steady = _dlm_steady(ac, phi)
+        q0, qc0, g_inc = dlm_steady[:3]
+    else:
+        kin_m = np.einsum("nid,dm->nim", ac.strips.kin, phi)
+        q0, qc0, f_m, fc = generalized_aic(ac.strips, 0.0, ac.b_ref, kin_in=kin_m)
+        q0, qc0 = q0.real, qc0.real
+        f_inc, nodal_inc = incidence_loads(ac)
+        g_inc = phi.T @ nodal_inc
     n_e = modal.n_modes - nr
     weight = modal.total_mass * ac.gravity
     # unknowns z = [alpha, delta, q_e]
@@ -159,8 +170,14 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     gen = np.zeros(modal.n_modes)
     gen[i_ry] = alpha
     gen[e_idx] = qe
-    # strip normal forces per q at trim (motion + flap + incidence)
-    strip_lift = (np.einsum("nim,m->ni", f_m, gen).real + (fc * delta).real + f_inc)[:, 0]
+    box_lift = None
+    if dlm_steady is not None:
+        strip_of, box_motion, box_flap, box_inc, kin_h = dlm_steady[3:]
+        box_lift = box_motion @ gen + box_flap * delta + box_inc
+        strip_lift = np.bincount(strip_of, weights=box_lift, minlength=ac.strips.n)
+    else:
+        # strip normal forces per q at trim (motion + flap + incidence)
+        strip_lift = (np.einsum("nim,m->ni", f_m, gen).real + (fc * delta).real + f_inc)[:, 0]
     area = ac.strips.area
     s_half = float(area.sum())
     cl = weight / (q * s_half)
@@ -169,13 +186,16 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     # nodal aero force at trim [N], gravity [N]
     u_el = phi[:, e_idx] @ qe
     u_all = phi @ gen
-    kin = ac.strips.kin
-    f_strip = np.einsum("nid,d->ni", np.einsum("nij,njd->nid", strip_force_matrices(ac.strips, 0.0, ac.b_ref)[0],
-                                                 kin[:, :2, :]), u_all).real
-    f_strip = np.column_stack([f_strip, np.zeros(ac.strips.n)])
-    flap = np.zeros((ac.strips.n, 3))
-    flap[:, :2] = strip_force_matrices(ac.strips, 0.0, ac.b_ref)[1].real * delta
-    f_aero = q * np.einsum("nid,ni->d", kin, f_strip + flap + f_inc)
+    if dlm_steady is not None:
+        f_aero = q * (kin_h.T @ box_lift)         # box normal forces at their force points
+    else:
+        kin = ac.strips.kin
+        f_strip = np.einsum("nid,d->ni", np.einsum("nij,njd->nid", strip_force_matrices(ac.strips, 0.0, ac.b_ref)[0],
+                                                     kin[:, :2, :]), u_all).real
+        f_strip = np.column_stack([f_strip, np.zeros(ac.strips.n)])
+        flap = np.zeros((ac.strips.n, 3))
+        flap[:, :2] = strip_force_matrices(ac.strips, 0.0, ac.b_ref)[1].real * delta
+        f_aero = q * np.einsum("nid,ni->d", kin, f_strip + flap + f_inc)
     tz = np.zeros(ac.n_dof)
     tz[2::6] = 1.0
     f_grav = -ac.gravity * (modal.mass_matrix @ tz)
@@ -183,4 +203,28 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     fs = r_out @ (f_aero + f_grav)
     md = element_cut_rows(ac) @ u_el if modal.source == "fe" else None
     return TrimResult(alpha, delta, qe, u_el, strip_lift, strip_drag, float(cl), float(cd), fs, md, float(weight),
-                      f_aero + f_grav)
+                      f_aero + f_grav, box_lift)
+
+
+def _dlm_steady(ac: Aircraft, phi: np.ndarray):
+    """The doublet lattice's steady aerodynamics for the trim, per dynamic pressure.
+
+    Returns ``q0`` (n_modes, n_modes) and ``qc0`` (n_modes,): generalised forces of the modes
+    and the elevator (Eq. 9 at k = 0); ``g_inc``: of the strips' built-in incidence (each box
+    at its strip's); the boxes' strip indices; their normal forces per modal coordinate
+    (n_box, n_modes), per rad of elevator and from the incidence; and the boxes' normal
+    displacement rows at their force points (n_box, n_dof), which carry those forces to the
+    nodes.
+    """
+    from dzvload.aero import dlm
+
+    dm = dlm.dlm_model(ac)
+    kin_j = np.einsum("nid,dm->nim", dm.kin_j, phi)
+    kin_k = np.einsum("nid,dm->nim", dm.kin_k, phi)
+    w_inc = ac.strips.incidence[dm.mesh.strip]
+    cols = np.column_stack([dlm.normalwash(kin_j, 0.0), dlm.flap_normalwash(dm.mesh, 0.0), w_inc])
+    box = (dm.mesh.area[:, None] * dm.aic.pressure(0.0, cols)).real      # normal force per q [m^2]
+    box_motion, box_flap, box_inc = box[:, :-2], box[:, -2], box[:, -1]
+    kin_h = kin_k[:, 0, :]                                                # h rows of the modes
+    q0, qc0, g_inc = kin_h.T @ box_motion, kin_h.T @ box_flap, kin_h.T @ box_inc
+    return q0, qc0, g_inc, dm.mesh.strip, box_motion, box_flap, box_inc, dm.kin_k[:, 0, :]
