@@ -35,6 +35,54 @@ class Flight(_Strict):
     gravity: float = Field(9.80665, gt=0.0, description="g [m/s^2]")
 
 
+#: Sea-level ISA density [kg/m^3]: equivalent airspeed's reference, q = rho_0 EAS^2 / 2.
+RHO_SEA_LEVEL = 1.225
+
+
+class FlightPoint(_Strict):
+    """A point of the flight envelope: its Mach number and one of ISA altitude, dynamic
+    pressure or equivalent airspeed (the others follow from the ISA, :mod:`dzvload.models.atmosphere`)."""
+
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="file-name safe label")
+    mach: float = Field(..., gt=0.0, lt=1.0, description="Mach number [-]")
+    altitude_m: Optional[float] = Field(None, ge=0.0, le=20000.0, description="ISA geopotential altitude [m]")
+    dynamic_pressure: Optional[float] = Field(None, gt=0.0, description="q [Pa]")
+    eas_m_s: Optional[float] = Field(None, gt=0.0, description="equivalent airspeed [m/s]")
+
+    @model_validator(mode="after")
+    def _one_way(self):
+        given = [k for k in ("altitude_m", "dynamic_pressure", "eas_m_s") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("exactly one of altitude_m, dynamic_pressure, eas_m_s (given: "
+                             + (", ".join(given) or "none") + ")")
+        if self.altitude_m is None:
+            from dzvload.models.atmosphere import P0, P20
+
+            p = self.pressure()
+            if not P20 <= p <= P0:
+                raise ValueError(f"Mach {self.mach} with {given[0]} {getattr(self, given[0])} gives a static pressure of "
+                                 f"{p:.0f} Pa, outside the ISA's 0-20 km ({P20:.0f} to {P0:.0f} Pa)")
+        return self
+
+    def pressure(self) -> float:
+        """Static pressure [Pa]: ISA at the altitude, else ``q / (0.7 M^2)``."""
+        from dzvload.models.atmosphere import GAMMA, isa
+
+        if self.altitude_m is not None:
+            return isa(self.altitude_m)[0]
+        q = self.dynamic_pressure if self.dynamic_pressure is not None else 0.5 * RHO_SEA_LEVEL * self.eas_m_s**2
+        return q / (0.5 * GAMMA * self.mach**2)
+
+    def flight(self, gravity: float) -> "Flight":
+        """The :class:`Flight` of the point (Mach, dynamic pressure and the ISA temperature there)."""
+        from dzvload.models.atmosphere import GAMMA, altitude_from_pressure, isa
+
+        p = self.pressure()
+        h = self.altitude_m if self.altitude_m is not None else altitude_from_pressure(p)
+        return Flight(mach=self.mach, dynamic_pressure=0.5 * GAMMA * p * self.mach**2, temperature=isa(h)[1],
+                      gravity=gravity)
+
+
 class Reference(_Strict):
     chord: float = Field(..., gt=0.0, description="reference chord c [m]; b_ref = c/2 (Eq. 8)")
 
@@ -208,6 +256,7 @@ class AircraftFem(_Strict):
     aero: AeroCfg
     rfa: RfaCfg = RfaCfg()
     mass_cases: list[MassCase] = Field(..., min_length=1)
+    flight_points: list[FlightPoint] = Field([], description="the envelope's points, `model build --flight-point`")
     reduce_states: int = Field(26, ge=1, description="default total states of the reduced model")
     _source: str = PrivateAttr("aircraft")
 
@@ -240,7 +289,22 @@ class AircraftFem(_Strict):
         nums = [m.number for m in self.mass_cases]
         if len(set(nums)) != len(nums):
             raise ValueError("mass case numbers must be unique")
+        points = [f.name for f in self.flight_points]
+        if len(set(points)) != len(points):
+            raise ValueError("flight point names must be unique")
         return self
+
+    def at_point(self, name: str | None) -> "AircraftFem":
+        """The description flown at the flight point ``name`` (None: its own ``flight``)."""
+        if name is None:
+            return self
+        point = next((f for f in self.flight_points if f.name == name), None)
+        if point is None:
+            known = ", ".join(f.name for f in self.flight_points) or "none in the description"
+            raise InputError("--flight-point", name, f"a flight point of {self.source} ({known}) or all")
+        out = self.model_copy(update={"flight": point.flight(self.flight.gravity)})
+        out._source = self._source
+        return out
 
 
 def parse(data: dict, source: str = "aircraft", base_dir: str | Path | None = None) -> AircraftFem:

@@ -31,14 +31,15 @@ def _load(config: Optional[Path]):
     return cfgmod.load(config)
 
 
-def _out_paths(out: Path, numbers: list[int]) -> list[Path]:
+def _out_paths(out: Path, grid: list[tuple[int, str | None]], named: bool = False) -> list[Path]:
+    """FILE.npz for one plant, else FILE_mc<N>.npz, with flight points FILE_mc<N>_<point>.npz."""
     if out.suffix != ".npz":
         from dzvload.errors import InputError
 
         raise InputError("--out", str(out), "a file name ending in .npz")
-    if len(numbers) == 1:
+    if len(grid) == 1 and not named:
         return [out]
-    return [out.with_name(f"{out.stem}_mc{n}{out.suffix}") for n in numbers]
+    return [out.with_name(f"{out.stem}_mc{n}{'_' + p if named else ''}{out.suffix}") for n, p in grid]
 
 
 def _finite(x: float):
@@ -144,6 +145,12 @@ def build_cmd(
     strict: bool = typer.Option(False, "--strict", help="Refuse (exit 2, nothing written) a state space that "
                                 "fails the check."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    flight_point: Optional[list[str]] = typer.Option(None, "--flight-point", metavar="NAME", help="Build at this "
+                                                     "point of the description's flight_points (repeatable; all: "
+                                                     "every one); default: its flight."),
+    workers: int = typer.Option(1, "--workers", min=1, metavar="N", help="Local worker processes, one plant each."),
+    cache: Optional[Path] = typer.Option(None, "--cache", metavar="DIR", help="Reuse plants built before with the "
+                                         "same description, point, options and dzvload (content hash); store new ones."),
 ) -> None:
     """Build full (and reduced) coupled aeroelastic plants from an FE/aero description (section 3).
 
@@ -156,7 +163,7 @@ def build_cmd(
     if strict and not check:
         raise InputError("--strict", True, "the check (--strict refuses what it finds; drop --no-check)")
     with single_thread():
-        _build(config, mass_case, reduce, method, out, sas, json_out, check, strict)
+        _build(config, mass_case, reduce, method, out, sas, json_out, check, strict, flight_point, workers, cache)
 
 
 def build_check(ac, m) -> dict:
@@ -192,13 +199,147 @@ def build_check(ac, m) -> dict:
     return {**out, "flutter": fl, "problems": problems}
 
 
-def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, strict=False) -> None:
+def _label(r: dict) -> str:
+    return f"mass case {r['mass_case']}" + (f" at {r['flight_point']}" if r.get("flight_point") else "")
+
+
+_AIRCRAFT: dict = {}
+
+
+def build_job(cfg, number: int, point: str | None, reduce, method: str, sas: bool, check: bool,
+              want_plant: bool) -> tuple[dict, object]:
+    """One plant of the grid: mass case ``number`` at flight point ``point`` (None: the
+    description's ``flight``), its summary row and, with ``want_plant``, the plant to write."""
+    from dzvload.aero.aircraft import build_aircraft
+    from dzvload.aero.pipeline import build_case, select_cases
+
+    cfg_p = cfg.at_point(point)
+    key = cfg_p.model_dump_json()
+    if key not in _AIRCRAFT:       # one aircraft per point in this process (its DLM influence matrices too)
+        _AIRCRAFT.clear()
+        _AIRCRAFT[key] = build_aircraft(cfg_p)
+    ac = _AIRCRAFT[key]
+    m = build_case(ac, select_cases(cfg, number)[0], reduce, method)
+    row = case_report(ac, m)
+    fl = ac.flight
+    row.update(flight_point=point, flight={"mach": fl.mach, "dynamic_pressure_pa": round(fl.dynamic_pressure, 6),
+                                           "speed_m_s": round(fl.speed, 6),
+                                           "altitude_m": round(fl.altitude, 3) if math.isfinite(fl.altitude) else None,
+                                           "density_kg_m3": round(fl.density, 8)})
+    t1 = time.perf_counter()
+    if check:
+        row["check"] = build_check(ac, m)
+        row["check_time_s"] = round(time.perf_counter() - t1, 3)
+    plant = None
+    if want_plant:
+        plant = _plant(ac, m, reduce is not None, sas)
+        if point is not None:
+            plant.meta["flight_point"] = point
+        if sas:
+            row["sas_gains"] = {k: round(v, 6) for k, v in plant.meta["sas_gains"].items()}
+    return row, plant
+
+
+def _grid_task(plan, index: int, tag):
+    """Task body for dzvload.sweep.executors: one plant on one BLAS thread."""
+    from dzvload.blas import single_thread
+
+    cfg, options = plan
+    t0 = time.perf_counter()
+    with single_thread():
+        out = build_job(cfg, tag[0], tag[1], **options)
+    return tag, index, out, time.perf_counter() - t0
+
+
+def plant_key(cfg, number: int, point: str | None, options: dict) -> str:
+    """Content hash of everything a plant depends on: the description at its flight point (other
+    points and mass cases left out), the mass case, the build options, the modal files' bytes
+    and dzvload's code."""
+    import hashlib
     import json
+
+    from dzvload.digests import code_digest, sha256_file
+
+    cfg_p = cfg.at_point(point)
+    case = next(c for c in cfg.mass_cases if c.number == number)
+    files = {}
+    for f in cfg.modes.file or []:
+        for name in ("modes_csv", "shapes_csv", "masses_csv", "mass_matrix_csv"):
+            path = getattr(f, name)
+            if path is not None:
+                files[path] = sha256_file(Path(path))
+    ident = {"description": cfg_p.model_dump(mode="json", exclude={"flight_points", "mass_cases"}),
+             "mass_case": case.model_dump(mode="json"), "options": options, "files": files, "code": code_digest()}
+    return hashlib.sha256(json.dumps(ident, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _from_cache(cache: Path, key: str, want_plant: bool):
+    """The cached (row, npz bytes) of ``key``, or None: missing, or not matching its recorded hash."""
+    import json
+
+    from dzvload.digests import sha256_bytes
+
+    meta, npz = cache / f"{key}.json", cache / f"{key}.npz"
+    try:
+        rec = json.loads(meta.read_text())
+        data = npz.read_bytes() if rec.get("npz_sha256") else None
+    except (OSError, ValueError):
+        return None
+    if rec.get("key") != key or (data is not None and sha256_bytes(data) != rec["npz_sha256"]):
+        return None
+    if want_plant and data is None:
+        return None
+    return rec["row"], data
+
+
+def _to_cache(cache: Path, key: str, row: dict, data: bytes | None) -> None:
+    import json
+    import os
+
+    from dzvload.digests import sha256_bytes
+
+    cache.mkdir(parents=True, exist_ok=True)
+    if data is not None:
+        tmp = cache / f".{key}.npz.{os.getpid()}"
+        tmp.write_bytes(data)
+        os.replace(tmp, cache / f"{key}.npz")
+    rec = {"key": key, "npz_sha256": None if data is None else sha256_bytes(data), "row": row}
+    tmp = cache / f".{key}.json.{os.getpid()}"
+    tmp.write_text(json.dumps(rec, indent=1, sort_keys=True))
+    os.replace(tmp, cache / f"{key}.json")
+
+
+def _plant_bytes(plant) -> bytes:
+    import tempfile
+
+    from dzvload.models.io import write_npz
+
+    with tempfile.TemporaryDirectory() as d:
+        return write_npz(plant, Path(d) / "p.npz").read_bytes()
+
+
+def _points(cfg, names: list[str] | None) -> list[str | None]:
+    if not names:
+        return [None]
+    if names == ["all"]:
+        if not cfg.flight_points:
+            from dzvload.errors import InputError
+
+            raise InputError("--flight-point", "all", f"flight_points in {cfg.source} (it has none)")
+        return [f.name for f in cfg.flight_points]
+    for n in names:
+        cfg.at_point(n)          # an unknown name is an input error
+    return list(dict.fromkeys(names))
+
+
+def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, strict=False, flight_point=None,
+           workers=1, cache=None) -> None:
+    import json
+    import os
 
     from tabulate import tabulate
 
-    from dzvload.aero.aircraft import build_aircraft
-    from dzvload.aero.pipeline import build_case, select_cases
+    from dzvload.aero.pipeline import select_cases
     from dzvload.errors import InputError
 
     if method not in ("spa", "truncate", "modal"):
@@ -207,42 +348,56 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
         raise InputError("--sas", True, "--out FILE.npz (the gains are stored in the written plants' meta)")
     cfg = _load(config)
     cases = select_cases(cfg, mass_case)
-    paths = _out_paths(out, [c.number for c in cases]) if out is not None else []
-    ac = build_aircraft(cfg)
-    rows = []
-    built = []
+    points = _points(cfg, flight_point)
+    grid = [(c.number, p) for c in cases for p in points]
+    paths = _out_paths(out, grid, named=points != [None]) if out is not None else []
+    want_plant = bool(paths)
+    options = {"reduce": reduce, "method": method, "sas": sas, "check": check, "want_plant": want_plant}
+    results: dict[int, tuple[dict, bytes | None]] = {}
+    keys = {}
+    if cache is not None:
+        for i, (n, p) in enumerate(grid):
+            keys[i] = plant_key(cfg, n, p, {k: v for k, v in options.items() if k != "want_plant"})
+            hit = _from_cache(cache, keys[i], want_plant)
+            if hit is not None:
+                results[i] = hit
+    todo = [((cfg, options), i, grid[i]) for i in range(len(grid)) if i not in results]
     tty = sys.stderr.isatty()
-    for k, case in enumerate(cases, 1):
-        t0 = time.perf_counter()
-        m = build_case(ac, case, reduce, method)
-        rows.append(case_report(ac, m))
-        t1 = time.perf_counter()
-        if check:
-            rows[-1]["check"] = build_check(ac, m)
-        built.append(m)
-        if tty:   # progress on a terminal only; the summary follows on stdout
-            typer.echo(f"mass case {case.number} ({k}/{len(cases)}): built in {t1 - t0:.1f} s"
-                       + (f", checked in {time.perf_counter() - t1:.1f} s" if check else ""), err=True)
-    misfits = [f"mass case {r['mass_case']}: the state space fails its check: " + "; ".join(r["check"]["problems"])
+    if todo:
+        from dzvload.sweep.executors import local_results
+
+        for _tag, i, (row, plant), _dt in local_results(_grid_task, todo, min(workers, len(todo)), 0):
+            data = _plant_bytes(plant) if plant is not None else None
+            results[i] = (row, data)
+            if cache is not None:
+                _to_cache(cache, keys[i], row, data)
+            if tty:   # progress on a terminal only; the summary follows on stdout
+                typer.echo(f"{_label(row)} ({len(results)}/{len(grid)}): built in {row['build_time_s']:.1f} s"
+                           + (f", checked in {row['check_time_s']:.1f} s" if check else ""), err=True)
+    rows = [results[i][0] for i in range(len(grid))]
+    for r in rows:
+        if r.get("flight_point") is None:
+            r.pop("flight_point", None)
+    misfits = [f"{_label(r)}: the state space fails its check: " + "; ".join(r["check"]["problems"])
                for r in rows if check and r["check"]["problems"]]
     if strict and misfits:
         from dzvload.errors import ModelError
 
         raise ModelError("model build", None, "", message=misfits[0] + " (--strict: nothing written)")
-    for i, m in enumerate(built):
-        if paths:
-            from dzvload.models.io import write_npz
-
-            plant = _plant(ac, m, reduce is not None, sas)
-            if sas:
-                rows[i]["sas_gains"] = {k: round(v, 6) for k, v in plant.meta["sas_gains"].items()}
-            write_npz(plant, paths[i])
+    for i, path in enumerate(paths):
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_bytes(results[i][1])
+        os.replace(tmp, path)
     for line in misfits:
         typer.echo(f"warning: {line}", err=True)
+    for r in rows:
+        if sas and not r["sas_gains"]["requirement_met"]:
+            typer.echo(f"warning: {_label(r)}: no SAS gain meets the requirement (the best has a worst-case decay "
+                       f"rate of {r['sas_gains']['decay_rate']:.4f} 1/s)", err=True)
     if json_out:
         typer.echo(json.dumps({"aircraft": cfg.name, "cases": rows, "files": [str(p) for p in paths]}, indent=2))
         return
-    head = ["case", "fuel", "states", "ROM", "eta_z peaks [rad/s]", "RFA err", "ROM err max", "ROM err eta_z",
+    head = ["case", "point", "fuel", "states", "ROM", "eta_z peaks [rad/s]", "RFA err", "ROM err max", "ROM err eta_z",
             "vs GAFs: resp err", "reduced", "flutter diff", "time [s]"]
 
     def flutter_text(r):
@@ -251,7 +406,7 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
             return "one only"
         return "none in range" if r["check"]["flutter"]["pk_flutter"] is None and d == 0 else f"{d:.2%}"
 
-    table = [[r["mass_case"], r["fuel_fraction"], r["states_full"], r["states_reduced"] or "-",
+    table = [[r["mass_case"], r.get("flight_point", "-"), r["fuel_fraction"], r["states_full"], r["states_reduced"] or "-",
               ", ".join(f"{w:.3f}" for w in r["eta_z_peaks_rad_s"]), f"{r['rfa_error_total']:.2%}",
               f"{r['rom_error_max']:.2%}" if "rom_error_max" in r else "-",
               f"{r['rom_error_eta_z']:.2%}" if "rom_error_eta_z" in r else "-",
@@ -259,7 +414,15 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
               f"{r['check']['reduced_response_error_max']:.1%} ({r['check']['reduced_response_error_worst_output']})"
               if check and "reduced_response_error_max" in r["check"] else "-",
               flutter_text(r) if check else "-", r["build_time_s"]] for r in rows]
-    typer.echo(f"{cfg.name}: Ma {ac.flight.mach}, q {ac.flight.dynamic_pressure:.0f} Pa, V {ac.flight.speed:.2f} m/s")
+    if points == [None]:
+        for t in table:
+            del t[1]
+        del head[1]
+        f = rows[0]["flight"]
+        typer.echo(f"{cfg.name}: Ma {f['mach']}, q {f['dynamic_pressure_pa']:.0f} Pa, V {f['speed_m_s']:.2f} m/s")
+    else:
+        typer.echo(f"{cfg.name}: " + "; ".join(f"{fp.name} Ma {fp.mach}, q {fp.flight(cfg.flight.gravity).dynamic_pressure:.0f} Pa"
+                                              for fp in cfg.flight_points if fp.name in points))
     typer.echo(tabulate(table, headers=head))
     for r in rows:
         if "rfa_lag_search" in r:
@@ -267,7 +430,7 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
     for r in rows:
         if "sas_gains" in r:
             g = r["sas_gains"]
-            typer.echo(f"mass case {r['mass_case']}: SAS k_alpha {g['k_alpha']:.6f}, k_q {g['k_q']:.6f} s, "
+            typer.echo(f"{_label(r)}: SAS k_alpha {g['k_alpha']:.6f}, k_q {g['k_q']:.6f} s, "
                        f"worst-case decay rate {g['decay_rate']:.4f} 1/s")
     for p in paths:
         typer.echo(f"wrote {p}")

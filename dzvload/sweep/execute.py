@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from dzvload.blas import single_thread
+from dzvload.digests import code_digest
 from dzvload.errors import DzvloadError, InputError, ModelError, SimulationError
 from dzvload.sweep import paths as P
 from dzvload.sweep.executors import dask_results, local_results
@@ -161,28 +162,6 @@ class SweepPlan:
             "reference": self.study.reference_label(),
             "code": code_digest(),
         }
-
-
-_CODE_DIGEST: list[str] = []
-
-
-def code_digest() -> str:
-    """SHA-256 of dzvload's own source and data files (part of the sweep key).
-
-    A resumed run must compute its missing chunks with the code that computed the others;
-    a changed dzvload makes the output directory a different sweep (``--overwrite``).
-    """
-    if not _CODE_DIGEST:
-        import dzvload
-
-        root = Path(dzvload.__file__).resolve().parent
-        h = hashlib.sha256()
-        files = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".nbi", ".nbc"))
-        for p in files:
-            h.update(p.relative_to(root).as_posix().encode() + b"\0")
-            h.update(p.read_bytes())
-        _CODE_DIGEST.append(h.hexdigest())
-    return _CODE_DIGEST[0]
 
 
 def _canonical(obj: Any) -> str:

@@ -77,4 +77,15 @@ mass_cases:
   - {number: 5, fuel_fraction: 0.5}
   - {number: 6, fuel_fraction: 0.75}
   - {number: 7, fuel_fraction: 1.0}
+flight_points:                  # the envelope (dzvload model build --flight-point NAME|all); flight above is the paper's
+  - {name: design, mach: 0.85, dynamic_pressure: 11069.0}
+  - {name: M070_h09000, mach: 0.70, altitude_m: 9000.0}
+  - {name: M070_h11000, mach: 0.70, altitude_m: 11000.0}
+  - {name: M070_h13000, mach: 0.70, altitude_m: 13000.0}
+  - {name: M078_h09000, mach: 0.78, altitude_m: 9000.0}
+  - {name: M078_h11000, mach: 0.78, altitude_m: 11000.0}
+  - {name: M078_h13000, mach: 0.78, altitude_m: 13000.0}
+  - {name: M085_h09000, mach: 0.85, altitude_m: 9000.0}
+  - {name: M085_h11000, mach: 0.85, altitude_m: 11000.0}
+  - {name: M085_h13000, mach: 0.85, altitude_m: 13000.0}
 reduce_states: 40              # the shipped plants: balanced SPA of all but the flight mechanics (docs/validation.md)
