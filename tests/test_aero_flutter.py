@@ -60,6 +60,18 @@ def test_pk_roots_of_a_mode_with_aerodynamics_linear_in_p_are_the_closed_form():
     assert fl.omega == pytest.approx(math.sqrt((K1 - 0.5 * RHO * v_f**2 * Q0) / M1), rel=2e-3)  # |Im| linear between speeds
 
 
+def test_pk_speeds_where_the_iteration_does_not_settle_are_unknown_and_listed():
+    """One iteration only (so none settles except where the guess is exact): NaN roots, the
+    speeds listed per branch, no exception; with the default the same system converges everywhere."""
+    speeds = np.linspace(5.0, 40.0, 8)
+    lo = pk_method(np.array([[M1]]), np.array([[C1]]), np.array([[K1]]), _linear_gaf(), speeds, RHO, B, max_iter=1)
+    missing = [v for (_, v) in lo.unconverged]
+    assert missing and all(np.isnan(lo.roots[list(speeds).index(v), 0]) for v in missing)
+    assert all(np.isfinite(lo.roots[i, 0]) for i, v in enumerate(speeds) if v not in missing)
+    full = pk_method(np.array([[M1]]), np.array([[C1]]), np.array([[K1]]), _linear_gaf(), speeds, RHO, B)
+    assert full.unconverged == () and np.all(np.isfinite(full.roots))
+
+
 def test_a_real_root_crossing_zero_is_divergence():
     # no aerodynamic damping: the stiffness K1 - q Q0 vanishes at V = sqrt(2 K1 / (rho Q0))
     gaf = TabulatedGaf(KS, np.full((len(KS), 1, 1), Q0 + 0j))

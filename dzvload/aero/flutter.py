@@ -175,6 +175,7 @@ class RootLoci:
     speed: np.ndarray          # (n_v,) [m/s]
     roots: np.ndarray          # complex (n_v, n_b) [1/s]
     labels: tuple[str, ...]    # one per branch
+    unconverged: tuple[tuple[str, float], ...] = ()   # (branch, speed) where the p-k iteration did not settle
 
     @property
     def omega(self) -> np.ndarray:
@@ -279,7 +280,9 @@ def pk_method(mass, damping, stiffness, gaf: TabulatedGaf, speeds, rho: float, b
     changes by less than ``tol`` (relative); the root nearest the prediction is taken. At
     zero damping the p-k roots solve the harmonic equation exactly (they then agree with
     the k-method); elsewhere their damping is the usual p-k estimate. Speeds where the
-    iteration needs the GAFs beyond the table's largest ``k`` give NaN.
+    iteration needs the GAFs beyond the table's largest ``k`` give NaN, and so do those where
+    it does not settle in ``max_iter`` steps (listed in ``unconverged``; the branch continues
+    from its last root).
 
     Parameters
     ----------
@@ -307,22 +310,23 @@ def pk_method(mass, damping, stiffness, gaf: TabulatedGaf, speeds, rho: float, b
     branches = list(branches)
     labels = tuple(labels) if labels is not None else tuple(f"mode {j + 1}" for j in branches)
     roots = np.full((len(speeds), len(branches)), complex(np.nan, np.nan))
+    unconverged = []
     for b_i, j in enumerate(branches):
         for i, v in enumerate(speeds):
-            if i >= 2 and np.isfinite(roots[i - 1, b_i]) and np.isfinite(roots[i - 2, b_i]):
+            known = np.flatnonzero(np.isfinite(roots[:i, b_i]))     # the branch so far
+            if len(known) >= 2 and known[-1] == i - 1 and known[-2] == i - 2:
                 w = (v - speeds[i - 1]) / (speeds[i - 1] - speeds[i - 2])
                 guess = roots[i - 1, b_i] + w * (roots[i - 1, b_i] - roots[i - 2, b_i])
-            elif i >= 1 and np.isfinite(roots[i - 1, b_i]):
-                guess = roots[i - 1, b_i]
+            elif len(known):
+                guess = roots[known[-1], b_i]
             else:
                 guess = 1j * omega0[j]
             s = _pk_root(m, c, kk, gaf, v, abs(guess.imag) * b_ref / v, guess, rho, b_ref, tol, max_iter)
-            if s is False:
-                raise ModelError("p-k", float(v), f"the reduced frequency of {labels[b_i]} does not converge "
-                                 f"in {max_iter} iterations")
-            if s is not None:
+            if s is False:        # no settled root here (a branch switching with a neighbour): left unknown
+                unconverged.append((labels[b_i], float(v)))
+            elif s is not None:
                 roots[i, b_i] = s
-    return RootLoci(speeds, roots, labels)
+    return RootLoci(speeds, roots, labels, tuple(unconverged))
 
 
 def state_space_loci(a_of_speed, speeds, reference: RootLoci) -> RootLoci:

@@ -192,6 +192,11 @@ def build_check(ac, m) -> dict:
         if red[rw] > verify.RESPONSE_TOLERANCE:
             problems.append(f"the reduced model's elevator response differs from the GAFs' by {red[rw]:.1%} of the "
                             f"peak ({rw}; at most {verify.RESPONSE_TOLERANCE:.0%} allowed)")
+    if fc.pk.unconverged:
+        where = ", ".join(f"{b} at {v:.0f} m/s" for b, v in fc.pk.unconverged[:3])
+        more = len(fc.pk.unconverged) - 3
+        problems.append(f"the p-k iteration did not settle for {where}" + (f" and {more} more" if more > 0 else "")
+                        + ": the flutter check is incomplete there")
     err = fc.flutter_error
     if err is not None and err > verify.FLUTTER_TOLERANCE:
         what = "flutters in the range only by one method" if not math.isfinite(err) else f"flutters {err:.1%} off"
@@ -351,6 +356,11 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
     points = _points(cfg, flight_point)
     grid = [(c.number, p) for c in cases for p in points]
     paths = _out_paths(out, grid, named=points != [None]) if out is not None else []
+    if paths:                  # before anything is built: a plant that cannot be written is not worth building
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError("--out", str(out), f"a file in a directory that can be made ({exc.strerror})") from None
     want_plant = bool(paths)
     options = {"reduce": reduce, "method": method, "sas": sas, "check": check, "want_plant": want_plant}
     results: dict[int, tuple[dict, bytes | None]] = {}
@@ -550,6 +560,7 @@ def flutter_summary(fc) -> dict:
         "at_flight_speed": {"modes": at["n_modes"], "frequency_difference": round(at["frequency"], 6),
                             "damping_ratio_difference": round(at["damping_ratio"], 6)},
         "ignored_modes": list(fc.ignored),
+        "pk_unconverged": [{"mode": b, "speed_m_s": round(v, 3)} for b, v in fc.pk.unconverged],
         "unstable_roots_1_s": [[round(float(z.real), 5), round(float(z.imag), 5)] for z in fc.unstable_roots],
         "k_max": fc.k_max,
     }
