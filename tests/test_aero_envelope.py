@@ -74,15 +74,14 @@ def test_grid_build_writes_one_plant_per_point_and_the_cache_reuses_only_what_is
     """Mass case 4 at two points: files FILE_mc4_<point>.npz with the point's flight condition
     in their meta; a second build reads both from the cache (nothing built, same bytes); a
     changed point rebuilds only that point; a cache entry whose bytes do not match its hash
-    is rebuilt."""
+    is rebuilt. The output and cache directories are made."""
     import dzvload.commands.aero as cmd
     from dzvload.models.io import read_npz
 
     raw = yaml.safe_load(open(cfgmod.default_config_path()))
     cfg_path = tmp_path / "bwb.yaml"
     cfg_path.write_text(yaml.safe_dump(raw))
-    out, cache = tmp_path / "out" / "bwb.npz", tmp_path / "cache"
-    out.parent.mkdir()
+    out, cache = tmp_path / "out" / "bwb.npz", tmp_path / "cache"      # neither directory there yet
     args = ["--config", str(cfg_path), "--flight-point", "design", "--flight-point", "M070_h09000",
             "--out", str(out), "--cache", str(cache)]
     first = _build(args, capsys)
@@ -126,8 +125,6 @@ def test_grid_build_writes_one_plant_per_point_and_the_cache_reuses_only_what_is
 
 def test_grid_build_in_worker_processes_gives_the_bytes_of_one_process(tmp_path, capsys):
     one, two = tmp_path / "a" / "p.npz", tmp_path / "b" / "p.npz"
-    one.parent.mkdir()
-    two.parent.mkdir()
     pts = ["--flight-point", "M078_h11000", "--flight-point", "M085_h13000"]
     _build([*pts, "--out", str(one)], capsys)
     _build([*pts, "--out", str(two), "--workers", "2"], capsys)

@@ -75,7 +75,8 @@ ROOT = README.parent
 SLOW = {
     "dzvload sweep": "three sweeps of 3136 cases as the README writes them (70 s, the surrogate's and a Dask resume)",
     "dzvload tune": "differential evolution over 56 cases per candidate (about 20 s)",
-    "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 4 min)",
+    "dzvload model build": "the aeroelastic chain, reduced, SAS-designed and checked for all seven mass cases (about 4 "
+                           "min), and mass case 4 at two flight points (about 20 s)",
     "dzvload model flutter": "p-k flutter of all seven mass cases over 61 speeds (about 30 s)",
     "dzvload tradeoff": "120 designs of eight families on the seven mass cases of the built-in aircraft (about 40 s)",
 }
