@@ -130,3 +130,26 @@ def test_grid_build_in_worker_processes_gives_the_bytes_of_one_process(tmp_path,
     _build([*pts, "--out", str(two), "--workers", "2"], capsys)
     for name in ("p_mc4_M078_h11000.npz", "p_mc4_M085_h13000.npz"):
         assert (one.parent / name).read_bytes() == (two.parent / name).read_bytes()
+
+
+def test_trim_at_a_flight_point(capsys):
+    """`model trim --flight-point design` (the paper's point given by its dynamic pressure) is the
+    trim at the description's own flight; at 9 km and Mach 0.70 the point's dynamic pressure is
+    the ISA's, and its lift coefficient carries the same weight: CL q is the same."""
+    def trim_json(*extra):
+        with pytest.raises(SystemExit) as exc:
+            main(["model", "trim", "--mass-case", "4", "--json", *extra])
+        assert exc.value.code == 0
+        return json.loads(capsys.readouterr().out)
+
+    own, design, low = trim_json(), trim_json("--flight-point", "design"), trim_json("--flight-point", "M070_h09000")
+    assert design["cases"][0]["alpha_deg"] == own["cases"][0]["alpha_deg"]
+    assert design["cases"][0]["loads"] == pytest.approx(own["cases"][0]["loads"], rel=1e-6)
+    q = low["flight"]["dynamic_pressure_pa"]
+    assert q == pytest.approx(0.7 * isa(9000.0)[0] * 0.49, rel=1e-12)
+    assert low["cases"][0]["cl"] * q == pytest.approx(own["cases"][0]["cl"] * own["flight"]["dynamic_pressure_pa"],
+                                                      rel=1e-4)
+    assert low["cases"][0]["alpha_deg"] != own["cases"][0]["alpha_deg"]
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "trim", "--flight-point", "nope"])
+    assert exc.value.code == 2 and "--flight-point = 'nope'" in capsys.readouterr().err

@@ -301,7 +301,7 @@ class AircraftFem(_Strict):
         point = next((f for f in self.flight_points if f.name == name), None)
         if point is None:
             known = ", ".join(f.name for f in self.flight_points) or "none in the description"
-            raise InputError("--flight-point", name, f"a flight point of {self.source} ({known}) or all")
+            raise InputError("--flight-point", name, f"a flight point of {self.source} ({known})")
         out = self.model_copy(update={"flight": point.flight(self.flight.gravity)})
         out._source = self._source
         return out

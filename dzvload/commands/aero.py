@@ -23,6 +23,8 @@ def register(app: typer.Typer) -> None:  # pragma: no cover - commands attach to
 
 _CONFIG = typer.Option(None, "--config", metavar="FILE", help="Aircraft FE/aero YAML (default: packaged bwb_fem.yaml).")
 _CASE = typer.Option(None, "--mass-case", metavar="ID", help="Mass case number (default: all).")
+_POINT = typer.Option(None, "--flight-point", metavar="NAME", help="A point of the description's flight_points "
+                      "(default: its flight).")
 
 
 def _load(config: Optional[Path]):
@@ -500,6 +502,7 @@ def modes_cmd(
 def trim_cmd(
     config: Optional[Path] = _CONFIG,
     mass_case: Optional[int] = _CASE,
+    flight_point: Optional[str] = _POINT,
     json_out: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Flexible 1g trim and static wing-root loads per mass case (section 3.1)."""
@@ -512,7 +515,7 @@ def trim_cmd(
     from dzvload.aero.pipeline import select_cases
     from dzvload.aero.trim import LOAD_NAMES, trim
 
-    cfg = _load(config)
+    cfg = _load(config).at_point(flight_point)
     ac = build_aircraft(cfg)
     rows = []
     for case in select_cases(cfg, mass_case):
@@ -526,7 +529,9 @@ def trim_cmd(
                      "loads_mode_displacement": None if tr.loads_mode_displacement is None else
                      {k: round(float(v), 1) for k, v in zip(LOAD_NAMES, tr.loads_mode_displacement)}})
     if json_out:
-        typer.echo(json.dumps({"aircraft": cfg.name, "frame": "structural axes x aft, y right, z up; "
+        typer.echo(json.dumps({"aircraft": cfg.name, "flight_point": flight_point,
+                               "flight": {"mach": ac.flight.mach, "dynamic_pressure_pa": ac.flight.dynamic_pressure},
+                               "frame": "structural axes x aft, y right, z up; "
                                "loads on the outboard wing at the cut", "cases": rows}, indent=2))
         return
     typer.echo(tabulate([[r["mass_case"], r["alpha_deg"], r["elevator_deg"], r["cl"], r["tip_deflection_m"],
@@ -628,6 +633,7 @@ def flutter_cmd(
     plots: bool = typer.Option(True, "--plots/--no-plots", help="Draw the figures into --out."),
     force: bool = typer.Option(False, "--force", help="Replace a --out directory that is no dzvload result."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    flight_point: Optional[str] = _POINT,
 ) -> None:
     """Flutter and divergence by the p-k method on the GAFs, beside the built state space and the k-method.
 
@@ -639,10 +645,10 @@ def flutter_cmd(
     from dzvload.blas import single_thread
 
     with single_thread():
-        _flutter(config, mass_case, speeds, modes, out, plots, force, json_out)
+        _flutter(config, mass_case, speeds, modes, out, plots, force, json_out, flight_point)
 
 
-def _flutter(config, mass_case, speeds, modes, out, plots, force, json_out) -> None:
+def _flutter(config, mass_case, speeds, modes, out, plots, force, json_out, flight_point=None) -> None:
     import json
 
     from tabulate import tabulate
@@ -652,7 +658,7 @@ def _flutter(config, mass_case, speeds, modes, out, plots, force, json_out) -> N
     from dzvload.aero.pipeline import build_case, select_cases
     from dzvload.aero.verify import flutter_comparison, speed_grid
 
-    cfg = _load(config)
+    cfg = _load(config).at_point(flight_point)
     cases = select_cases(cfg, mass_case)
     ac = build_aircraft(cfg)
     grid = speed_grid(ac.flight.speed, speeds)
