@@ -35,6 +35,9 @@ class MassCaseModel:
     rom_error: dict[str, float] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     lag_search: list[LagTrial] = field(default_factory=list)   # ``rfa.n_lag: auto``: the counts tried
+    #: when the build already checked its full state space (``rfa.n_lag: auto``): the check's
+    #: frequencies, the GAFs' exact response there and the flutter comparison (:mod:`.verify`)
+    verification: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -107,7 +110,8 @@ def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult,
     """``rfa.n_lag: auto``: fits with the counts of :data:`LAG_LADDER` until the full state space
     agrees with the GAFs (the build's check, :mod:`.verify`, on the full state space).
 
-    Returns the chosen ``(fit, load_fit, full)`` and every :class:`LagTrial`.
+    Returns the chosen ``(fit, load_fit, full)``, every :class:`LagTrial` and the chosen
+    state space's check (:attr:`MassCaseModel.verification`).
     """
     from dzvload.aero import verify
     from dzvload.errors import ModelError
@@ -133,13 +137,13 @@ def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult,
         trials.append(LagTrial(n, resp[worst], worst, flut, ok))
         score = max(resp[worst] / verify.RESPONSE_TOLERANCE, flut / verify.FLUTTER_TOLERANCE)
         if best is None or score < best[0]:
-            best = (score, fit, load_fit, full)
+            best = (score, fit, load_fit, full, reuse)
         if ok:
             break
     if best is None:
         raise ModelError("rfa.n_lag", "auto", "no lag count of " + ", ".join(map(str, LAG_LADDER))
                          + " gives a state space: " + trials[-1].problem)
-    return best[1], best[2], best[3], trials
+    return best[1], best[2], best[3], trials, (w, exact, best[4])
 
 
 #: Before a balanced reduction, the elastic modes whose in-vacuo frequency exceeds this many
@@ -187,8 +191,9 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     slopes = quasi_steady_slopes(ac, modal, tr)
     t3 = time.perf_counter()
     trials: list[LagTrial] = []
+    checked = None
     if cfg.rfa.n_lag == "auto":
-        fit, load_fit, full, trials = search_lags(ac, case, modal, tr, gaf, slopes, keep_positions)
+        fit, load_fit, full, trials, checked = search_lags(ac, case, modal, tr, gaf, slopes, keep_positions)
     else:
         fit, load_fit = fitted(ac, gaf, slopes)
     ferr = rfa.fit_error(fit, gaf.k, gaf.q_hh)
@@ -213,7 +218,7 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     t6 = time.perf_counter()
     timings = {"modes": t1 - t0, "trim": t2 - t1, "gaf": t3 - t2, "rfa": t4 - t3, "state_space": t5 - t4,
                "reduce": t6 - t5, "total": t6 - t0}
-    return MassCaseModel(case, modal, tr, gaf, fit, load_fit, ferr, lerr, full, red, err, timings, trials)
+    return MassCaseModel(case, modal, tr, gaf, fit, load_fit, ferr, lerr, full, red, err, timings, trials, checked)
 
 
 def kept_states(full, fit_kind: str) -> list[str]:

@@ -18,6 +18,7 @@ modes left out. Modes from files carry no element stiffness: no mode-displacemen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -135,10 +136,10 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     phi = modal.phi
     nr = modal.n_rigid
     i_tz, i_ry = modal.rigid_names.index("Tz"), modal.rigid_names.index("Ry")
-    dlm_steady = None
+    boxes = None
     if ac.config.aero.method == "dlm":
-        dlm_steady = _dlm_steady(ac, phi)
-        q0, qc0, g_inc = dlm_steady[:3]
+        boxes = _dlm_steady(ac, phi)
+        q0, qc0, g_inc = boxes.q0, boxes.qc0, boxes.g_inc
     else:
         kin_m = np.einsum("nid,dm->nim", ac.strips.kin, phi)
         q0, qc0, f_m, fc = generalized_aic(ac.strips, 0.0, ac.b_ref, kin_in=kin_m)
@@ -171,10 +172,9 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     gen[i_ry] = alpha
     gen[e_idx] = qe
     box_lift = None
-    if dlm_steady is not None:
-        strip_of, box_motion, box_flap, box_inc, kin_h = dlm_steady[3:]
-        box_lift = box_motion @ gen + box_flap * delta + box_inc
-        strip_lift = np.bincount(strip_of, weights=box_lift, minlength=ac.strips.n)
+    if boxes is not None:
+        box_lift = boxes.motion @ gen + boxes.flap * delta + boxes.incidence
+        strip_lift = np.bincount(boxes.strip, weights=box_lift, minlength=ac.strips.n)
     else:
         # strip normal forces per q at trim (motion + flap + incidence)
         strip_lift = (np.einsum("nim,m->ni", f_m, gen).real + (fc * delta).real + f_inc)[:, 0]
@@ -186,8 +186,8 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     # nodal aero force at trim [N], gravity [N]
     u_el = phi[:, e_idx] @ qe
     u_all = phi @ gen
-    if dlm_steady is not None:
-        f_aero = q * (kin_h.T @ box_lift)         # box normal forces at their force points
+    if boxes is not None:
+        f_aero = q * (boxes.kin_h.T @ box_lift)   # box normal forces at their force points
     else:
         kin = ac.strips.kin
         f_strip = np.einsum("nid,d->ni", np.einsum("nij,njd->nid", strip_force_matrices(ac.strips, 0.0, ac.b_ref)[0],
@@ -206,16 +206,21 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
                       f_aero + f_grav, box_lift)
 
 
-def _dlm_steady(ac: Aircraft, phi: np.ndarray):
-    """The doublet lattice's steady aerodynamics for the trim, per dynamic pressure.
+class _SteadyBoxes(NamedTuple):
+    """The doublet lattice's steady aerodynamics for the trim, per dynamic pressure."""
 
-    Returns ``q0`` (n_modes, n_modes) and ``qc0`` (n_modes,): generalised forces of the modes
-    and the elevator (Eq. 9 at k = 0); ``g_inc``: of the strips' built-in incidence (each box
-    at its strip's); the boxes' strip indices; their normal forces per modal coordinate
-    (n_box, n_modes), per rad of elevator and from the incidence; and the boxes' normal
-    displacement rows at their force points (n_box, n_dof), which carry those forces to the
-    nodes.
-    """
+    q0: np.ndarray          # (n_modes, n_modes) generalised forces of the modes (Eq. 9 at k = 0)
+    qc0: np.ndarray         # (n_modes,) of the elevator
+    g_inc: np.ndarray       # (n_modes,) of the strips' built-in incidence (each box at its strip's)
+    strip: np.ndarray       # (n_box,) strip of every box
+    motion: np.ndarray      # (n_box, n_modes) box normal forces per modal coordinate
+    flap: np.ndarray        # (n_box,) per rad of elevator
+    incidence: np.ndarray   # (n_box,) from the incidence
+    kin_h: np.ndarray       # (n_box, n_dof) normal displacement at the force points: forces to nodes
+
+
+def _dlm_steady(ac: Aircraft, phi: np.ndarray) -> _SteadyBoxes:
+    """The doublet lattice's steady (vortex-lattice) box forces and their generalised forces."""
     from dzvload.aero import dlm
 
     dm = dlm.dlm_model(ac)
@@ -227,4 +232,4 @@ def _dlm_steady(ac: Aircraft, phi: np.ndarray):
     box_motion, box_flap, box_inc = box[:, :-2], box[:, -2], box[:, -1]
     kin_h = kin_k[:, 0, :]                                                # h rows of the modes
     q0, qc0, g_inc = kin_h.T @ box_motion, kin_h.T @ box_flap, kin_h.T @ box_inc
-    return q0, qc0, g_inc, dm.mesh.strip, box_motion, box_flap, box_inc, dm.kin_k[:, 0, :]
+    return _SteadyBoxes(q0, qc0, g_inc, dm.mesh.strip, box_motion, box_flap, box_inc, dm.kin_k[:, 0, :])

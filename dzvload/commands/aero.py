@@ -172,13 +172,18 @@ def build_check(ac, m) -> dict:
     """A built mass case against its GAFs (:mod:`dzvload.aero.verify`): the elevator responses
     of the full state space and of the reduced model it writes (when reduced), and flutter of
     the full state space."""
+    import numpy as np
+
     from dzvload.aero import verify
 
     w = verify.response_grid()
-    exact = verify.exact_response(ac, m, w)      # once, for the full and the reduced model
+    if m.verification is not None and np.array_equal(m.verification[0], w):
+        _, exact, fc = m.verification            # the lag search checked this state space already
+    else:
+        exact = verify.exact_response(ac, m, w)  # once, for the full and the reduced model
+        fc = verify.flutter_comparison(ac, m)
     resp = verify.response_errors(exact, w, m.full)
     worst = max(resp, key=resp.get)
-    fc = verify.flutter_comparison(ac, m)
     fl = flutter_summary(fc)
     problems = []
     if resp[worst] > verify.RESPONSE_TOLERANCE:
@@ -229,7 +234,9 @@ def build_job(cfg, number: int, point: str | None, reduce, method: str, sas: boo
     m = build_case(ac, select_cases(cfg, number)[0], reduce, method)
     row = case_report(ac, m)
     fl = ac.flight
-    row.update(flight_point=point, flight={"mach": fl.mach, "dynamic_pressure_pa": round(fl.dynamic_pressure, 6),
+    if point is not None:
+        row["flight_point"] = point
+    row.update(flight={"mach": fl.mach, "dynamic_pressure_pa": round(fl.dynamic_pressure, 6),
                                            "speed_m_s": round(fl.speed, 6),
                                            "altitude_m": round(fl.altitude, 3) if math.isfinite(fl.altitude) else None,
                                            "density_kg_m3": round(fl.density, 8)})
@@ -316,15 +323,6 @@ def _to_cache(cache: Path, key: str, row: dict, data: bytes | None) -> None:
     os.replace(tmp, cache / f"{key}.json")
 
 
-def _plant_bytes(plant) -> bytes:
-    import tempfile
-
-    from dzvload.models.io import write_npz
-
-    with tempfile.TemporaryDirectory() as d:
-        return write_npz(plant, Path(d) / "p.npz").read_bytes()
-
-
 def _points(cfg, names: list[str] | None) -> list[str | None]:
     if not names:
         return [None]
@@ -376,10 +374,11 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
     todo = [((cfg, options), i, grid[i]) for i in range(len(grid)) if i not in results]
     tty = sys.stderr.isatty()
     if todo:
+        from dzvload.models.io import npz_bytes
         from dzvload.sweep.executors import local_results
 
         for _tag, i, (row, plant), _dt in local_results(_grid_task, todo, min(workers, len(todo)), 0):
-            data = _plant_bytes(plant) if plant is not None else None
+            data = npz_bytes(plant) if plant is not None else None
             results[i] = (row, data)
             if cache is not None:
                 _to_cache(cache, keys[i], row, data)
@@ -387,9 +386,6 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
                 typer.echo(f"{_label(row)} ({len(results)}/{len(grid)}): built in {row['build_time_s']:.1f} s"
                            + (f", checked in {row['check_time_s']:.1f} s" if check else ""), err=True)
     rows = [results[i][0] for i in range(len(grid))]
-    for r in rows:
-        if r.get("flight_point") is None:
-            r.pop("flight_point", None)
     misfits = [f"{_label(r)}: the state space fails its check: " + "; ".join(r["check"]["problems"])
                for r in rows if check and r["check"]["problems"]]
     if strict and misfits:
@@ -433,8 +429,9 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
         f = rows[0]["flight"]
         typer.echo(f"{cfg.name}: Ma {f['mach']}, q {f['dynamic_pressure_pa']:.0f} Pa, V {f['speed_m_s']:.2f} m/s")
     else:
-        typer.echo(f"{cfg.name}: " + "; ".join(f"{fp.name} Ma {fp.mach}, q {fp.flight(cfg.flight.gravity).dynamic_pressure:.0f} Pa"
-                                              for fp in cfg.flight_points if fp.name in points))
+        at = {r["flight_point"]: r["flight"] for r in rows}
+        typer.echo(f"{cfg.name}: " + "; ".join(f"{p} Ma {at[p]['mach']}, q {at[p]['dynamic_pressure_pa']:.0f} Pa"
+                                              for p in points))
     typer.echo(tabulate(table, headers=head))
     for r in rows:
         if "rfa_lag_search" in r:

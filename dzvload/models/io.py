@@ -172,24 +172,32 @@ def write_npz(plant: Plant, path: str | Path) -> Path:
         The written file.
     """
     p = Path(path)
+    data = npz_bytes(plant)
+    try:
+        p.write_bytes(data)
+    except OSError as exc:
+        raise ModelError(str(p), "write", f"a writable path ({exc.strerror})") from None
+    return p
+
+
+def npz_bytes(plant: Plant) -> bytes:
+    """The bytes :func:`write_npz` writes (a plant to cache or compare without a file)."""
     arrays = {
         "A": plant.A, "B": plant.B, "C": plant.C, "D": plant.D,
         "inputs": np.array(plant.inputs, dtype=str), "outputs": np.array(plant.outputs, dtype=str),
         "states": np.array(plant.states, dtype=str), "name": np.array([plant.name], dtype=str),
         "meta_json": np.array([json.dumps(_jsonable(plant.meta), sort_keys=True)], dtype=str),
     }
-    try:
-        with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            for key, arr in arrays.items():
-                buf = _io.BytesIO()
-                np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
-                info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = 0o644 << 16
-                zf.writestr(info, buf.getvalue())
-    except OSError as exc:
-        raise ModelError(str(p), "write", f"a writable path ({exc.strerror})") from None
-    return p
+    out = _io.BytesIO()
+    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for key, arr in arrays.items():
+            buf = _io.BytesIO()
+            np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, buf.getvalue())
+    return out.getvalue()
 
 
 def _jsonable(obj: Any) -> Any:
