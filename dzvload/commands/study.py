@@ -90,6 +90,7 @@ def run_study(
             if progress is not None:
                 label = f"simulate {res.n_cases} cases" if name == "simulate" else name
                 progress.update(task, advance=1, description=label)
+                progress.refresh()   # every stage drawn once, however busy the process keeps the refresh thread
 
         def on_figure(done: int, total: int) -> None:
             if progress is None:
@@ -97,6 +98,7 @@ def run_study(
             if not figures_task:
                 progress.update(task, advance=1, description="write")
                 figures_task.append(progress.add_task(f"draw {total} figures", total=total))
+                progress.refresh()
             progress.update(figures_task[0], completed=done)
 
         out, rows = runner.run(res, progress=on_stage)
