@@ -21,6 +21,7 @@ by :func:`dzvload.run.resolve`, with the same message format.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union, get_args
 
@@ -63,6 +64,12 @@ def name_problem(v: str) -> Optional[str]:
     if bad is not None:
         return f"a name of printable characters (U+{ord(bad):04X} is not one)"
     return None
+
+
+#: A flight point's name (as in an aircraft description's flight_points).
+FLIGHT_POINT_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+#: The placeholder in a model file's path that a flight point's name replaces.
+FLIGHT_POINT_FIELD = "{flight_point}"
 
 
 class _Model(BaseModel):
@@ -506,21 +513,22 @@ class Roles(_Model):
 
 #: Figures of a study (:data:`dzvload.report.plots.FIGURES` has their captions), in drawing order.
 FigureName = Literal["design_graph", "plant_freqresp", "freqresp", "controllers", "loads", "total_absorbed",
-                     "rigid_body", "sensitivity", "reductions"]
+                     "rigid_body", "sensitivity", "reductions", "envelope_poles", "envelope_map"]
 
 #: The figures ``dzvload run`` draws unless ``report.figures`` says otherwise: those of the
 #: study's results. ``dzvload plot DIR`` draws every figure; left out by default are the
 #: D^alpha ZV design graph (the same for every study; ``dzvload design-shaper`` draws it),
 #: the aircraft alone (each panel of ``freqresp`` has it as the SAS-only line) and the
-#: construction of Eq. 27.
-DEFAULT_FIGURES: tuple[str, ...] = ("freqresp", "controllers", "loads", "rigid_body", "sensitivity", "reductions")
+#: construction of Eq. 27. The envelope's figures are drawn for a study over flight points only.
+DEFAULT_FIGURES: tuple[str, ...] = ("freqresp", "controllers", "loads", "rigid_body", "sensitivity", "reductions",
+                                    "envelope_poles", "envelope_map")
 
 
 class ReportSpec(_Model):
     """Options of report.md and report.html."""
 
     title: Optional[str] = Field(None, description="Title of report.md (default: the study name).")
-    claims: bool = Field(True, description="Check the paper's claims C1-C6 (docs/paper-notes.md) on the results.")
+    claims: bool = Field(True, description="Check the paper's claims C1-C6, and C7 over flight points (docs/paper-notes.md), on the results.")
     roles: Roles = Field(default_factory=Roles, description="Controller roles for the claims.")
     mode_driven: Optional[list[str]] = Field(
         None, description="Loads taken as mode-driven in C2/C4 (default: the half of the loads with the largest oscillation index)."
@@ -556,6 +564,17 @@ class Study(_Model):
     simulation: SimulationSpec = Field(description="Time grid and recording.")
     metrics: MetricsSpec = Field(default_factory=MetricsSpec, description="Metrics.")
     report: ReportSpec = Field(default_factory=ReportSpec, description="Report options.")
+    flight_points: Optional[Union[Literal["all"], list[str]]] = Field(
+        None, description=(
+            "Flight points to run every mass case at (the case matrix becomes mass case x flight point x "
+            "controller): 'all' or a list of names of the built-in bwb_fem's flight_points "
+            "(dzvload/data/aircraft/bwb_fem.yaml), or, with model files, a list of names put into the files' "
+            "'{flight_point}' placeholder (the files of dzvload model build --flight-point). The first point is "
+            "the reference: its tables, report and figures are the results directory's own; every point's "
+            "tables are in flight_points/<name>/ and the envelope's in envelope_summary.csv. "
+            "Default: one flight point (the plants as given)."
+        )
+    )
     sweep: Optional[SweepSpec] = Field(
         None, description="Parameter sweep / Monte Carlo / tuning of this study (dzvload sweep, dzvload tune); ignored by dzvload run."
     )
@@ -596,8 +615,24 @@ class Study(_Model):
                 seen[key] = i
         return v
 
+    @field_validator("flight_points")
+    @classmethod
+    def _points_ok(cls, v: Optional[Union[str, list[str]]]) -> Optional[Union[str, list[str]]]:
+        if isinstance(v, list):
+            if not v:
+                raise ValueError("at least one flight point name (or 'all')")
+            seen: dict[str, int] = {}
+            for i, name in enumerate(v):
+                if not FLIGHT_POINT_NAME.fullmatch(name):
+                    raise Located([i], name, "a flight point name of letters, digits, '_', '.' and '-'")
+                if name in seen:
+                    raise Located([i], name, f"unique flight point names (also flight_points[{seen[name]}])")
+                seen[name] = i
+        return v
+
     @model_validator(mode="after")
     def _cross(self) -> "Study":
+        self._check_flight_points()
         if isinstance(self.aircraft, FileAircraft):
             shared = self.aircraft.file is not None
             if self.mass_cases is None and not shared:
@@ -634,6 +669,32 @@ class Study(_Model):
                 if m.cas is not None:
                     raise Located(["mass_cases", i, "cas"], m.cas.model_dump(), "with loop sas give sas gains")
         return self
+
+    def _check_flight_points(self) -> None:
+        """Flight points need plants that differ by point: the built-in bwb_fem's, or files whose
+        path holds ``{flight_point}`` (and such a path needs flight points)."""
+        paths = []
+        if isinstance(self.aircraft, FileAircraft):
+            paths = [(["aircraft", "file"], self.aircraft.file)]
+            paths += [(["mass_cases", i, "plant", "file"], m.plant.file) for i, m in enumerate(self.mass_cases or [])
+                      if m.plant is not None]
+            paths = [(w, f) for w, f in paths if f is not None]
+        if self.flight_points is None:
+            for w, f in paths:
+                if FLIGHT_POINT_FIELD in f:
+                    raise Located(w, f, "a path without {flight_point}, or give flight_points (the names to put there)")
+            return
+        if isinstance(self.aircraft, BuiltinAircraft):
+            if self.aircraft.builtin != "bwb_fem":
+                raise Located(["flight_points"], self.flight_points,
+                              "flight points only with the built-in bwb_fem or model files (the surrogate has one flight point)")
+            return
+        if self.flight_points == "all":
+            raise Located(["flight_points"], "all", "a list of point names: model files have no description listing them")
+        for w, f in paths:
+            if FLIGHT_POINT_FIELD not in f:
+                raise Located(w, f, "a path with the placeholder {flight_point} (one file per flight point, e.g. "
+                              "bwb_mc4_{flight_point}.npz as dzvload model build --flight-point writes them)")
 
     def reference_label(self) -> str:
         """Label of the controller of type none."""

@@ -112,7 +112,8 @@ def test_report_figures_all_and_bad_names(tmp_path):
     assert not (tmp_path / "r2").exists()
     study.write_text(short + "report: {figures: all}\n", encoding="utf-8")
     assert run_study(str(study), str(tmp_path / "r3"), quiet=True) == 0
-    assert len(list((tmp_path / "r3" / "figures").iterdir())) == len(plots.FIGURES)
+    # every figure but the envelope's, which a study at one flight point has none of
+    assert len(list((tmp_path / "r3" / "figures").iterdir())) == len(plots.FIGURES) - len(plots.ENVELOPE_FIGURES)
     assert "Not drawn by this run" not in (tmp_path / "r3" / "report.html").read_text(encoding="utf-8")
 
 

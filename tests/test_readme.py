@@ -79,6 +79,8 @@ SLOW = {
                            "min), and mass case 4 at two flight points (about 20 s)",
     "dzvload model flutter": "p-k flutter of all seven mass cases over 61 speeds (about 30 s)",
     "dzvload tradeoff": "120 designs of eight families on the seven mass cases of the built-in aircraft (about 40 s)",
+    "dzvload run studies/bwb_fem_envelope.yaml": "490 cases of 20 001 steps over the flight envelope, with its figures "
+                                                "(about 21 s)",
 }
 #: Commands another test runs (they need files an earlier README block writes).
 ELSEWHERE = {"dzvload run my_study.yaml -o results/mine": "test_own_aircraft_example_runs_verbatim"}

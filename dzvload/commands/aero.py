@@ -236,10 +236,10 @@ def build_job(cfg, number: int, point: str | None, reduce, method: str, sas: boo
     fl = ac.flight
     if point is not None:
         row["flight_point"] = point
-    row.update(flight={"mach": fl.mach, "dynamic_pressure_pa": round(fl.dynamic_pressure, 6),
-                                           "speed_m_s": round(fl.speed, 6),
-                                           "altitude_m": round(fl.altitude, 3) if math.isfinite(fl.altitude) else None,
-                                           "density_kg_m3": round(fl.density, 8)})
+    row["flight"] = {"mach": fl.mach, "dynamic_pressure_pa": round(fl.dynamic_pressure, 6),
+                     "speed_m_s": round(fl.speed, 6),
+                     "altitude_m": round(fl.altitude, 3) if math.isfinite(fl.altitude) else None,
+                     "density_kg_m3": round(fl.density, 8)}
     t1 = time.perf_counter()
     if check:
         row["check"] = build_check(ac, m)
@@ -247,8 +247,9 @@ def build_job(cfg, number: int, point: str | None, reduce, method: str, sas: boo
     plant = None
     if want_plant:
         plant = _plant(ac, m, reduce is not None, sas)
-        if point is not None:
+        if point is not None:       # a study over the envelope reads where the plant flies from its meta
             plant.meta["flight_point"] = point
+            plant.meta["altitude_m"] = row["flight"]["altitude_m"]
         if sas:
             row["sas_gains"] = {k: round(v, 6) for k, v in plant.meta["sas_gains"].items()}
     return row, plant

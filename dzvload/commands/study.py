@@ -24,6 +24,12 @@ def _progress(quiet: bool):
     return Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console, transient=True)
 
 
+def _matrix(res) -> str:
+    """The case matrix in words: ``7 mass cases x 10 flight points x 7 controllers``."""
+    points = f" x {len(res.envelope)} flight points" if res.envelope else ""
+    return f"{len(res.mass_cases)} mass cases{points} x {len(res.controllers)} controllers"
+
+
 def _output_dir(study: Path, output: Optional[str]) -> Path:
     return Path(output) if output else Path("results") / study.stem
 
@@ -84,9 +90,11 @@ def run_study(
         def on_stage(name: str) -> None:
             check_interrupted()
             now = time.perf_counter()
-            if clock["stage"] is not None:
-                timings[clock["stage"]] = now - clock["t"]
+            if clock["stage"] is not None:      # a study over flight points passes simulate and metrics once per point
+                timings[clock["stage"]] = timings.get(clock["stage"], 0.0) + now - clock["t"]
             clock.update(stage=name, t=now)
+            if name in timings:
+                return
             if progress is not None:
                 label = f"simulate {res.n_cases} cases" if name == "simulate" else name
                 progress.update(task, advance=1, description=label)
@@ -114,7 +122,7 @@ def run_study(
         from dzvload.report.summary import summary
 
         typer.echo(summary(target))
-        typer.echo(f"{res.n_cases} cases ({len(res.mass_cases)} mass cases x {len(res.controllers)} controllers) -> {target}", err=True)
+        typer.echo(f"{res.n_cases} cases ({_matrix(res)}) -> {target}", err=True)
     if old is not None:
         from dzvload.report.baseline import aircraft_note, compare_metrics, format_diff
         from dzvload.report.tables import read_metrics_csv
@@ -169,7 +177,7 @@ def register(app: typer.Typer) -> None:
         for w in res.warnings:
             typer.echo(f"warning: {w}", err=True)
         typer.echo(
-            f"{study}: ok - {len(res.mass_cases)} mass cases x {len(res.controllers)} controllers = {res.n_cases} cases, "
+            f"{study}: ok - {_matrix(res)} = {res.n_cases} cases, "
             f"{res.time.size} samples of {res.study.simulation.dt_s:g} s"
         )
 

@@ -43,12 +43,18 @@ def compare_metrics(old, new, rtol: float = 1e-6, atol: float = 1e-9):
     -------
     pandas.DataFrame
         Columns ``mass_case, controller, signal, metric, unit, old, new, rel_change``
-        for every differing row, in the new table's order (rows only in *old* last).
+        (and ``flight_point`` after ``mass_case`` when either table has it) for every differing row, in the new table's order (rows only in *old* last).
         Empty when everything agrees.
     """
     import numpy as np
 
-    merged = new.merge(old, on=KEYS, how="outer", suffixes=("_new", "_old"), indicator=True, sort=False)
+    from dzvload.report.tables import FLIGHT_POINT
+
+    keys = list(KEYS)
+    if FLIGHT_POINT in old.columns or FLIGHT_POINT in new.columns:   # one point's rows never match another's
+        keys.insert(1, FLIGHT_POINT)
+        old, new = (d if FLIGHT_POINT in d.columns else d.assign(**{FLIGHT_POINT: ""}) for d in (old, new))
+    merged = new.merge(old, on=keys, how="outer", suffixes=("_new", "_old"), indicator=True, sort=False)
     v_old = merged["value_old"].to_numpy(dtype=float)
     v_new = merged["value_new"].to_numpy(dtype=float)
     both = (merged["_merge"] == "both").to_numpy()
@@ -56,7 +62,7 @@ def compare_metrics(old, new, rtol: float = 1e-6, atol: float = 1e-9):
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = (v_new - v_old) / np.abs(v_old)
     out = merged.assign(old=v_old, new=v_new, rel_change=rel, unit=merged["unit_new"].fillna(merged["unit_old"]))
-    out = out.loc[~same, KEYS + ["unit", "old", "new", "rel_change"]]
+    out = out.loc[~same, keys + ["unit", "old", "new", "rel_change"]]
     return out.reset_index(drop=True)
 
 
@@ -67,12 +73,15 @@ def format_diff(diff, limit: int = 200) -> str:
     def num(x: float) -> str:
         return "-" if x != x else f"{x:.6g}"
 
+    envelope = "flight_point" in diff.columns
     rows = []
     for r in diff.head(limit).itertuples(index=False):
         rel = "-" if r.rel_change != r.rel_change else f"{100.0 * r.rel_change:+.3g} %"
-        rows.append([r.mass_case, r.controller, r.signal, r.metric, r.unit, num(r.old), num(r.new), rel])
-    text = tabulate(rows, headers=["mass case", "controller", "signal", "metric", "unit", "old", "new", "rel. change"],
-                    tablefmt="simple")
+        point = [r.flight_point] if envelope else []
+        rows.append([r.mass_case, *point, r.controller, r.signal, r.metric, r.unit, num(r.old), num(r.new), rel])
+    headers = ["mass case"] + (["flight point"] if envelope else []) + ["controller", "signal", "metric", "unit", "old",
+                                                                        "new", "rel. change"]
+    text = tabulate(rows, headers=headers, tablefmt="simple")
     if len(diff) > limit:
         text += f"\n... and {len(diff) - limit} more"
     return text

@@ -433,7 +433,7 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
     left_out : mapping, optional
         ``{figure name: caption}`` of figures the study does not draw (``report.figures``).
     """
-    from dzvload.report.tables import read_metrics_csv
+    from dzvload.report.tables import read_metrics_csv, reference_rows
 
     resolved = json.loads(_read_text(root / "study_resolved.json") or "{}")
     manifest_text = _read_text(root / "manifest.json")
@@ -444,7 +444,7 @@ def build_report_html(root: Path, drawn: Sequence[Any], skipped: Mapping[str, st
     title = title or study.get("name") or root.name
 
     metrics_path = root / "metrics.csv"
-    df = read_metrics_csv(metrics_path) if metrics_path.is_file() else None
+    df = reference_rows(read_metrics_csv(metrics_path)) if metrics_path.is_file() else None
     mass_cases, controllers = [], []
     if df is not None:
         for mc in df["mass_case"]:

@@ -26,6 +26,10 @@ Figures (``NAME`` for ``dzvload plot --figure``; the paper's figure in brackets)
   cases' mode frequencies marked.
 - ``reductions`` (beyond the paper): average peak, total-absorbed and damage-equivalent
   load reductions per load and controller, with the spread over the mass cases.
+- ``envelope_poles`` (Fig. 3a; a study over flight points): the poles near the origin of
+  every mass case at every flight point, bare airframe and loop (``envelope_poles.csv``).
+- ``envelope_map`` (a study over flight points): each controller's reduction, averaged over
+  the loads and mass cases, on a Mach-altitude map (``metrics.csv``, ``flight_points.csv``).
 
 Every controller keeps one colour in every figure (SAS-only blue, Butterworth amber,
 Bessel green, notch magenta, DZV red as in the paper, others from a fixed palette in
@@ -77,7 +81,12 @@ FIGURES: dict[str, str] = {
     "rigid_body": "eta_z law, pitch rate and pitch angle (cf. paper Fig. A.14)",
     "sensitivity": "Residual vibration of the study's shapers against frequency error",
     "reductions": "Average load reductions per controller (summary of Tables A.2, A.3 and fatigue)",
+    "envelope_poles": "Poles of every mass case at every flight point, bare and in the loop (cf. paper Fig. 3a)",
+    "envelope_map": "Each controller's load reduction on a Mach-altitude map of the flight points",
 }
+
+#: Figures of a study over flight points only (left out of a one-point study's draw).
+ENVELOPE_FIGURES = ("envelope_poles", "envelope_map")
 
 
 DEFAULT_MASS_CASES = ("1", "4", "7")
@@ -244,9 +253,9 @@ def reduction_table(results: Results, reference: str) -> dict[str, dict[str, dic
     df = None
     path = results.root / "metrics.csv"
     if path.is_file():
-        from dzvload.report.tables import read_metrics_csv
+        from dzvload.report.tables import read_metrics_csv, reference_rows
 
-        df = read_metrics_csv(path)
+        df = reference_rows(read_metrics_csv(path))
     lookup: dict[tuple[str, str, str, str], float] = {}
     if df is not None:
         for r in df.itertuples(index=False):
@@ -278,6 +287,48 @@ def _build_reductions(ctx: _Context):
     fig = plot_reductions(table, styles, titles)
     return [("reductions", fig, "Average reduction of the wing-root loads against the SAS-only aircraft over the "
              "mass cases (bars), with the range over the mass cases (whiskers); beyond the paper: panel (c), fatigue.")]
+
+
+def _envelope(ctx: _Context):
+    from dzvload.report.envelope import read_envelope
+
+    got = read_envelope(ctx.results.root)
+    if got is None:
+        raise FigureUnavailable("the study has one flight point (no flight_points.csv, envelope_poles.csv)")
+    return got
+
+
+def _build_envelope_poles(ctx: _Context):
+    import matplotlib
+
+    from dzvload.report.envelope import plot_poles
+
+    _, poles = _envelope(ctx)
+    cmap = matplotlib.colormaps["viridis"]
+    mcs = list(dict.fromkeys(poles["mass_case"]))
+    colours = {mc: matplotlib.colors.to_hex(cmap(i / max(len(mcs) - 1, 1) * 0.85)) for i, mc in enumerate(mcs)}
+    return [("envelope_poles", plot_poles(poles, colours),
+             "Poles near the origin of every mass case at every flight point: the bare airframe (crosses; right of the "
+             "black line unstable) and the loop with its SAS/CAS (circles) (cf. paper Fig. 3a).")]
+
+
+def _build_envelope_map(ctx: _Context):
+    from dzvload.report.envelope import plot_map, scores
+    from dzvload.report.tables import read_metrics_csv
+
+    points, _ = _envelope(ctx)
+    if points["mach"].isna().any() or points["altitude_m"].isna().any():
+        raise FigureUnavailable("the plants' meta do not say where every flight point flies (Mach, altitude)")
+    df = read_metrics_csv(ctx.results.root / "metrics.csv")
+    loads = [ld for ld in LOADS if ld in set(df["signal"])]
+    ctrls = [c for c in ctx.results.controllers if c != ctx.reference]
+    names = list(points["flight_point"])
+    peak = _peak_metric(ctx.results)
+    titles = {peak: "peak", "absorbed_reduction": "total absorbed"}
+    values = {m: scores(df, m, loads, ctrls, names) for m in titles}
+    return [("envelope_map", plot_map(values, points, ctrls, titles),
+             "Each controller's reduction (Eq. 26) of the peak (top) and the total absorbed (bottom) wing-root loads, "
+             "averaged over the loads and the mass cases, at every flight point.")]
 
 
 def _build_design_graph(ctx: _Context):
@@ -419,6 +470,8 @@ _BUILDERS: dict[str, Callable[[_Context], list]] = {
     "rigid_body": _build_rigid_body,
     "sensitivity": _build_sensitivity,
     "reductions": _build_reductions,
+    "envelope_poles": _build_envelope_poles,
+    "envelope_map": _build_envelope_map,
 }
 
 
@@ -589,6 +642,9 @@ def draw_all(results_dir: str | Path, figures: Iterable[str] | None = None, fmt:
         left_out = [n for n in names if n not in selection]
         names = [n for n in names if n in selection]
     results = load_results(results_dir, timeseries)
+    if not explicit and not (results.root / "flight_points.csv").is_file():   # one flight point: nothing to map
+        names = [n for n in names if n not in ENVELOPE_FIGURES]
+        left_out = [n for n in left_out if n not in ENVELOPE_FIGURES]
     ctx = _Context(results, mass_cases, resolved)
     outdir = results.root / "figures"
     outdir.mkdir(exist_ok=True)

@@ -43,8 +43,13 @@ def _summary(res, study_name: str) -> list[str]:
     aircraft = f"built-in {ac.builtin}" if hasattr(ac, "builtin") else "model files"
     a = st.actuator.elevator
     mcs = ", ".join(f"{mc.id} ({mc.name})" for mc in res.mass_cases)
+    points = ""
+    if res.envelope:
+        points = f" x {len(res.envelope)} flight points"
+        mcs += f"; flight points {', '.join(p.flight_point.name for p in res.envelope)} (reference {res.flight_point.name})"
     return [
-        f"Study `{study_name}`: {len(res.mass_cases)} mass cases x {len(res.controllers)} controllers = {res.n_cases} cases, one batched simulation.",
+        f"Study `{study_name}`: {len(res.mass_cases)} mass cases{points} x {len(res.controllers)} controllers = {res.n_cases} cases, "
+        f"one batched simulation{' per flight point' if res.envelope else ''}.",
         f"Aircraft: {aircraft}; mass cases {mcs}.",
         f"Loop: {st.loop.type.upper()}; elevator actuator tau = {a.tau_s:g} s, rate limit {a.rate_limit_deg_s:g} deg/s, "
         f"position {a.min_deg:g} .. {a.max_deg:g} deg.",
@@ -121,6 +126,45 @@ def _element_line(c) -> str:
     return "; ".join(parts) + "."
 
 
+def _envelope_files(res, df_all, peak_metric: str, peak_title: str, abs_title: str, basis: str, roles) -> dict:
+    """What a study over flight points adds to its results directory (:mod:`dzvload.report.envelope`):
+    ``{relative path: writer(path)}``, and the report section under the key ``None``."""
+    from dzvload.report import envelope as env
+
+    st = res.study
+    ref = res.reference
+    ffs = [c.label for c in res.controllers if c.label != ref]
+    names = [p.flight_point.name for p in res.envelope]
+    point_infos = [p.flight_point for p in res.envelope]
+    files: dict = {}
+    for p in res.envelope:
+        name = p.flight_point.name
+        sub = tables.at_point(df_all, name)
+        mcs = [mc.id for mc in p.mass_cases]
+        for metric, title, note in ((peak_metric, peak_title, f"Peaks of the {basis}; reference `{ref}`; flight point {name}."),
+                                    ("absorbed_reduction", abs_title, f"Reference `{ref}`; flight point {name}.")):
+            tab = tables.reduction_table(sub, metric, st.metrics.loads, mcs, ffs)
+            files[f"flight_points/{name}/{metric}.csv"] = (
+                lambda path, tab=tab, title=title, note=note: tables.write_reduction_table(
+                    tab, path, path.with_suffix(".md"), title, note))
+            files[f"flight_points/{name}/{metric}.md"] = None  # written with its CSV
+        files[f"flight_points/{name}/modes.csv"] = lambda path, p=p: path.write_text(_modes_csv(p), encoding="utf-8")
+    metrics = {peak_metric: "peak", "absorbed_reduction": "total absorbed"}
+    summary = env.summary_frame(df_all, list(metrics), st.metrics.loads, ffs, names[0])
+    summary_md = env.summary_markdown(summary, {peak_metric: f"{peak_title}", "absorbed_reduction": abs_title}, names[0])
+    poles = env.poles_frame(res.envelope)
+    csv = {"index": False, "float_format": tables.FLOAT_FORMAT, "na_rep": "nan", "lineterminator": "\n"}
+    files[env.POINTS_CSV] = lambda path: env.points_frame(point_infos).to_csv(path, **csv)
+    files[f"{env.SUMMARY}.csv"] = lambda path: summary.to_csv(path, **csv)
+    files[f"{env.SUMMARY}.md"] = lambda path: path.write_text(
+        f"# Envelope summary: reductions [%] over every mass case and flight point\n\n{summary_md}\n", encoding="utf-8")
+    files[env.POLES_CSV] = lambda path: poles.to_csv(path, **csv)
+    c7 = env.claim_c7(df_all, metrics=metrics, loads=st.metrics.loads, points=names,
+                      shapers=roles["shaper"], lowpass=roles["butterworth"] + roles["bessel"]) if st.report.claims else []
+    files[None] = env.envelope_section(summary_md, c7, point_infos, poles, names[0])
+    return files
+
+
 def _modes_csv(res) -> str:
     lines = ["mass_case,mode,omega_rad_s,zeta,frequency_hz"]
     for mc in res.mass_cases:
@@ -190,7 +234,8 @@ def write_results(
     st = res.study
     name = st.name or Path(study_path).stem
     timings = dict(timings or {})
-    df = tables.metrics_frame(rows)
+    df_all = tables.metrics_frame(rows)
+    df = tables.reference_rows(df_all)      # a study over flight points: its reference point's tables and report
     mc_ids = [mc.id for mc in res.mass_cases]
     ref = res.reference
     ffs = [c.label for c in res.controllers if c.label != ref]
@@ -224,22 +269,25 @@ def write_results(
     paper_df = paper.paper_metrics(st.metrics.loads, ffs, peak_metric) if len(comparison) else None
     report_md = build_report(df, ctx, tables.markdown_table(peak_tab), tables.markdown_table(abs_tab),
                              comparison, paper_df)
+    peak_title = "Peak reduction [%] (Eq. 26, Table A.2 layout)"
+    abs_title = "Total absorbed reduction [%] (Eq. 27 and Eq. 26, Table A.3 layout)"
+    extra = _envelope_files(res, df_all, peak_metric, peak_title, abs_title, basis, roles) if res.envelope else {}
+    if extra:
+        report_md += "\n".join(extra.pop(None)) + "\n"
     resolved_json = with_resolved_paths(st, res.base_dir).model_dump(mode="json")
     study_bytes = Path(study_path).read_bytes()
 
     def build(tmp: Path) -> None:
         t0 = time.perf_counter()
-        tables.write_metrics_csv(df, tmp / "metrics.csv")
+        tables.write_metrics_csv(df_all, tmp / "metrics.csv")
         tables.write_reduction_table(
-            peak_tab, tmp / f"{peak_metric}.csv", tmp / f"{peak_metric}.md",
-            "Peak reduction [%] (Eq. 26, Table A.2 layout)", f"Peaks of the {basis}; reference `{ref}`.",
+            peak_tab, tmp / f"{peak_metric}.csv", tmp / f"{peak_metric}.md", peak_title, f"Peaks of the {basis}; reference `{ref}`.",
         )
         tables.write_reduction_table(
-            abs_tab, tmp / "absorbed_reduction.csv", tmp / "absorbed_reduction.md",
-            "Total absorbed reduction [%] (Eq. 27 and Eq. 26, Table A.3 layout)", f"Reference `{ref}`.",
+            abs_tab, tmp / "absorbed_reduction.csv", tmp / "absorbed_reduction.md", abs_title, f"Reference `{ref}`.",
         )
         (tmp / "modes.csv").write_text(_modes_csv(res), encoding="utf-8")
-        dump_json(tmp / "units.json", tables.units_sidecar(peak_metric, bool(len(comparison))))
+        dump_json(tmp / "units.json", tables.units_sidecar(peak_metric, bool(len(comparison)), bool(res.envelope)))
         arrays = {"time": out.time}
         dtype = np.dtype(st.simulation.timeseries_dtype)
         for mc in res.mass_cases:
@@ -252,6 +300,11 @@ def write_results(
         dump_json(tmp / "study_resolved.json", resolved_json)
         (tmp / "report.md").write_text(report_md, encoding="utf-8")
         names = list(data_files(peak_metric))
+        for rel, writer in extra.items():
+            if writer is not None:
+                (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+                writer(tmp / rel)
+            names.append(rel)
         if len(comparison):
             comparison.to_csv(tmp / "paper_comparison.csv", index=False, float_format=tables.FLOAT_FORMAT,
                               na_rep="nan", lineterminator="\n")
@@ -263,8 +316,10 @@ def write_results(
             study_sha256=sha256_bytes(study_bytes),
             inputs=res.inputs,
             cases={
-                "mass_cases": len(res.mass_cases), "controllers": len(res.controllers), "cases": res.n_cases,
-                "samples": int(res.time.size), "dt_s": float(res.study.simulation.dt_s), "simulate_calls": 1,
+                "mass_cases": len(res.mass_cases), **({"flight_points": len(res.envelope)} if res.envelope else {}),
+                "controllers": len(res.controllers), "cases": res.n_cases,
+                "samples": int(res.time.size), "dt_s": float(res.study.simulation.dt_s),
+                "simulate_calls": len(res.envelope) or 1,
                 "engine": out.method,
             },
             files=files,

@@ -49,12 +49,14 @@ def claims_lines(results_dir: Path) -> list[str]:
     if not path.is_file():
         return []
     lines = path.read_text(encoding="utf-8").splitlines()
-    try:
-        start = next(i for i, ln in enumerate(lines) if ln.startswith("## The paper's claims"))
-    except StopIteration:
-        return []
-    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    return [f"{c}: {v}" for c, v in claim_list(lines[start:end]) if v != "not evaluated"]
+    out = []
+    for head in ("## The paper's claims", "## Over the flight envelope"):   # C1-C6; C7 over flight points
+        start = next((i for i, ln in enumerate(lines) if ln.startswith(head)), None)
+        if start is None:
+            continue
+        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+        out += [f"{c}: {v}" for c, v in claim_list(lines[start:end]) if v != "not evaluated"]
+    return out
 
 
 def summary(results_dir: str | Path) -> str:

@@ -2,7 +2,9 @@
 
 ``metrics.csv`` is tidy: one row per (mass case, controller, signal, metric) with the
 columns :data:`METRICS_COLUMNS`, in the study's order (mass cases, then ``average``;
-controllers; signals; metrics), floats written with ``%.10g``. Other tools read it
+controllers; signals; metrics), floats written with ``%.10g``; a study over flight points
+adds the column ``flight_point`` after ``mass_case`` (points in the study's order, each with
+its own averages over mass cases). Other tools read it
 (``dzvload compare``, ``--baseline``, the plots): the format is a contract.
 
 The Table A.2 and A.3 files have the layout of the paper's tables: one row per
@@ -25,6 +27,10 @@ from typing import Iterable, Mapping, Sequence
 METRICS_COLUMNS = ["mass_case", "controller", "signal", "metric", "value", "unit"]
 FLOAT_FORMAT = "%.10g"
 AVERAGE = "average"
+
+#: The column a study over flight points adds to metrics.csv, after ``mass_case``.
+FLIGHT_POINT = "flight_point"
+ENVELOPE_COLUMNS = ["mass_case", FLIGHT_POINT] + METRICS_COLUMNS[1:]
 
 
 def peak_metric(basis: str) -> str:
@@ -49,7 +55,7 @@ def peak_table_csv(results_dir: Path) -> Path | None:
     return None
 
 
-def units_sidecar(peak: str, has_paper: bool) -> dict:
+def units_sidecar(peak: str, has_paper: bool, envelope: bool = False) -> dict:
     """``units.json``: for each CSV of a results directory, what it holds and each column's unit.
 
     Parameters
@@ -58,6 +64,8 @@ def units_sidecar(peak: str, has_paper: bool) -> dict:
         The Table A.2 metric (:func:`peak_metric`).
     has_paper : bool
         Whether ``paper_comparison.csv`` is written.
+    envelope : bool
+        A study over flight points (``metrics.csv`` has ``flight_point``; the envelope's files).
     """
     table_cols = {"load - controller": "-", "<mass case>": "%", "Average": "%"}
     peak_what = ("peak total load (static 1 g load added)" if peak == "peak_total_reduction"
@@ -85,6 +93,29 @@ def units_sidecar(peak: str, has_paper: bool) -> dict:
             },
         },
     }
+    if envelope:
+        files = out["files"]
+        files["metrics.csv"]["columns"] = {"mass_case": "-", FLIGHT_POINT: "-", **{
+            k: v for k, v in files["metrics.csv"]["columns"].items() if k != "mass_case"}}
+        files["metrics.csv"]["holds"] += ", at every flight point (averages over the mass cases of each point)"
+        for name in (f"{peak}.csv", "absorbed_reduction.csv", "modes.csv"):
+            files[name]["holds"] += " (the reference flight point, the first; flight_points/<name>/ has every point's)"
+        files["flight_points.csv"] = {
+            "holds": "the study's flight points in order (the reference first), from their plants' meta",
+            "columns": {FLIGHT_POINT: "-", "mach": "-", "altitude_m": "m", "dynamic_pressure_pa": "Pa", "speed_m_s": "m/s"},
+        }
+        files["envelope_summary.csv"] = {
+            "holds": f"per metric ({peak}, absorbed_reduction), load and controller: the reference point's mean over its "
+                     "mass cases, the mean over every (mass case, flight point), the worst and best case and where",
+            "equation": "Eq. 26",
+            "columns": {"metric": "-", "load": "-", "controller": "-", "reference_point": "%", "mean": "%", "worst": "%",
+                        "worst_mass_case": "-", "worst_point": "-", "best": "%", "best_mass_case": "-", "best_point": "-"},
+        }
+        files["envelope_poles.csv"] = {
+            "holds": "poles of the bare airframe (loop 'open') and of the SAS/CAS loop (loop 'loop', no limit active) "
+                     "of every mass case at every flight point, upper half-plane (cf. paper Fig. 3a)",
+            "columns": {"mass_case": "-", FLIGHT_POINT: "-", "loop": "-", "real": "1/s", "imag": "rad/s"},
+        }
     if has_paper:
         out["files"]["paper_comparison.csv"] = {
             "holds": "the paper's printed Tables A.2/A.3 beside this model's values; difference = model - paper",
@@ -95,14 +126,34 @@ def units_sidecar(peak: str, has_paper: bool) -> dict:
 
 
 def metrics_frame(rows: Iterable[Mapping]):
-    """The tidy metrics as a :class:`pandas.DataFrame` (columns :data:`METRICS_COLUMNS`, row order kept)."""
+    """The tidy metrics as a :class:`pandas.DataFrame` (columns :data:`METRICS_COLUMNS`, and
+    ``flight_point`` after ``mass_case`` when the rows carry one; row order kept)."""
     import pandas as pd
 
-    df = pd.DataFrame(list(rows), columns=METRICS_COLUMNS)
-    for col in ("mass_case", "controller", "signal", "metric", "unit"):
-        df[col] = df[col].astype(str)
+    rows = list(rows)
+    cols = ENVELOPE_COLUMNS if rows and FLIGHT_POINT in rows[0] else METRICS_COLUMNS
+    df = pd.DataFrame(rows, columns=cols)
+    for col in cols:
+        if col != "value":
+            df[col] = df[col].astype(str)
     df["value"] = df["value"].astype(float)
     return df
+
+
+def reference_rows(df):
+    """The rows of the reference flight point (the first) of a study over flight points; the
+    frame as it is otherwise. The results directory's own tables and figures are the
+    reference point's."""
+    if FLIGHT_POINT not in df.columns or not len(df):
+        return df
+    return at_point(df, df[FLIGHT_POINT].iloc[0])
+
+
+def at_point(df, point: str):
+    """The rows of one flight point without the ``flight_point`` column (a one-point frame)."""
+    if FLIGHT_POINT not in df.columns:
+        return df
+    return df[df[FLIGHT_POINT] == point].drop(columns=FLIGHT_POINT).reset_index(drop=True)
 
 
 def write_metrics_csv(df, path: Path) -> None:
@@ -119,7 +170,7 @@ def read_metrics_csv(path: Path):
     if missing:
         raise ValueError(f"{path}: missing columns {missing}")
     df["value"] = pd.to_numeric(df["value"].replace({"": "nan"}), errors="coerce")
-    return df[METRICS_COLUMNS]
+    return df[ENVELOPE_COLUMNS if FLIGHT_POINT in df.columns else METRICS_COLUMNS]
 
 
 def reduction_table(df, metric: str, loads: Sequence[str], mass_cases: Sequence[str], controllers: Sequence[str]):

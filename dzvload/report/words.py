@@ -395,7 +395,7 @@ def claim_verdicts(lines: Sequence[str]) -> dict[str, str]:
 
 
 _SUBJECT = re.compile(r"^- \*\*C\d\*\* \((?:.+? loses its benefit off its design frequency, )?(.+?) "
-                      r"(?:reduces|loses less|slightly)")
+                      r"(?:reduces|loses less|slightly|keeps)")
 
 
 def claim_list(lines: Sequence[str]) -> list[tuple[str, str]]:

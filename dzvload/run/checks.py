@@ -88,13 +88,14 @@ def check_time_step(study, mcs: list[MassCase], ctrls: list[FeedForward],
 
     dt = study.simulation.dt_s
     for mc in mcs:
+        where = mc.where + (f" at flight point {mc.flight_point}" if mc.flight_point else "")
         try:
-            check_loop(mc.loop, dt, mc.where)
+            check_loop(mc.loop, dt, where)
         except SimulationError as exc:
             if exc.where == "dt":
                 raise located(SimulationError, "simulation.dt_s", repr(dt), exc.allowed, dt) from None
             raise located(
-                SimulationError, mc.where, f"closed loop ({study.loop.type}) unstable, largest real part {exc.value:.4g} 1/s",
+                SimulationError, where, f"closed loop ({study.loop.type}) unstable, largest real part {exc.value:.4g} 1/s",
                 "a stable closed loop with the actuator unlimited (check the loop gains and their signs)", exc.value,
             ) from None
         mc.modes = mc.loop.modes()
@@ -104,7 +105,7 @@ def check_time_step(study, mcs: list[MassCase], ctrls: list[FeedForward],
             raise located(
                 SimulationError, "simulation.dt_s", repr(dt),
                 f"a time step <= {2 * math.pi / (max(light) * spp):.4g} s: {spp:g} samples per period of the fastest "
-                f"lightly damped mode ({max(light):.4g} rad/s, {mc.where})", dt,
+                f"lightly damped mode ({max(light):.4g} rad/s, {where})", dt,
             )
     if warns is not None:
         warns.extend(coarse_delay_notes(study, ctrls))

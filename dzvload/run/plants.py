@@ -45,6 +45,8 @@ class MassCase:
     gains : dict
         The SAS gains ``k_alpha`` [rad/rad], ``k_q`` [s] or the CAS gains ``kp``, ``ki``,
         ``k_alpha`` in the loop.
+    flight_point : str or None
+        The flight point of the plant in a study over flight points (``flight_points``).
     """
 
     id: str
@@ -56,6 +58,7 @@ class MassCase:
     loop: Any
     modes: list[tuple[float, float]] = field(default_factory=list)
     gains: dict[str, float] = field(default_factory=dict)
+    flight_point: Optional[str] = None
 
 
 def input_record(role: str, path: Path, shown: str) -> dict[str, str]:
@@ -126,34 +129,45 @@ def _surrogate(study, base_dir: Path, inputs: list) -> list[tuple[Optional[S.Mas
     return [(m, _SURROGATE_CACHE[(key, r)], w) for m, r, w in wanted]
 
 
-#: Shipped chain plants by mass case id (read once per process; immutable).
-_CHAIN_CACHE: dict[str, dict] = {}
+#: Shipped chain plants by (mass case id, flight point or None) (read once per process; immutable).
+_CHAIN_CACHE: dict[tuple[str, Optional[str]], dict] = {}
 
 
 CHAIN_CASES = ("1", "2", "3", "4", "5", "6", "7")
 
 
-def _chain(study, inputs: list) -> list[tuple[Optional[S.MassCaseSpec], dict, str]]:
+def chain_point_names() -> list[str]:
+    """The flight points of the built-in bwb_fem, in its description's order (its shipped
+    plants at each are ``dzvload/data/aircraft/bwb_fem/envelope/bwb_mc<N>_<point>.npz``)."""
+    from dzvload.aero.config import default_config_path, load
+
+    return [f.name for f in load(default_config_path()).flight_points]
+
+
+def _chain(study, inputs: list, point: Optional[str] = None) -> list[tuple[Optional[S.MassCaseSpec], dict, str]]:
     """``(spec or None, defaults, yaml path)`` of every mass case the study asks for, from the
-    shipped plants of the aeroelastic chain (``builtin: bwb_fem``). *defaults* holds the
-    plant, its SAS gains, 1 g loads, fuel fraction and name (from the file's meta); each
-    file read is recorded in *inputs*."""
+    shipped plants of the aeroelastic chain (``builtin: bwb_fem``), at flight *point* (None:
+    the description's own flight). *defaults* holds the plant, its SAS gains, 1 g loads, fuel
+    fraction and name (from the file's meta); each file read is recorded in *inputs*."""
     from importlib.resources import files
 
     from dzvload.models.io import read_npz
 
     out = []
     for m, ref, where in builtin_cases(study, CHAIN_CASES, "the built-in bwb_fem"):
-        path = Path(str(files("dzvload") / "data" / "aircraft" / "bwb_fem" / f"bwb_mc{ref}.npz"))
-        inputs.append(input_record(f"aircraft (bwb_fem mass case {ref})", path, f"dzvload/data/aircraft/bwb_fem/{path.name}"))
-        if ref not in _CHAIN_CACHE:
+        shown, role = f"bwb_fem/bwb_mc{ref}.npz", f"aircraft (bwb_fem mass case {ref})"
+        if point is not None:
+            shown, role = f"bwb_fem/envelope/bwb_mc{ref}_{point}.npz", f"aircraft (bwb_fem mass case {ref} at {point})"
+        path = Path(str(files("dzvload") / "data" / "aircraft")) / shown
+        inputs.append(input_record(role, path, f"dzvload/data/aircraft/{shown}"))
+        if (ref, point) not in _CHAIN_CACHE:
             plant = read_npz(path)
             meta = plant.meta
-            _CHAIN_CACHE[ref] = {
+            _CHAIN_CACHE[(ref, point)] = {
                 "id": ref, "name": f"mass case {ref}", "fuel_fraction": meta.get("fuel_fraction"), "plant": plant,
                 "sas_gains": {k: meta["sas_gains"][k] for k in ("k_alpha", "k_q")}, "static_loads": meta["static_loads"],
             }
-        out.append((m, _CHAIN_CACHE[ref], where))
+        out.append((m, _CHAIN_CACHE[(ref, point)], where))
     return out
 
 
@@ -270,32 +284,38 @@ def _meta_defaults(plant) -> Optional[dict]:
     return got or None
 
 
-def _file_cases(study, base_dir: Path, inputs: list) -> list[tuple]:
-    """``(spec or None, defaults, yaml path, id, plant)`` of every mass case from model files.
+def _file_cases(study, base_dir: Path, inputs: list, point: Optional[str] = None) -> list[tuple]:
+    """``(spec or None, defaults, yaml path, id, plant)`` of every mass case from model files
+    (at flight *point*: its name put into the paths' ``{flight_point}``).
 
     Without ``mass_cases`` the cases are the plants of ``aircraft.file``: its one plant
     (id ``1``) or one per variable prefix (id = the prefix).
     """
     ac = study.aircraft
+
+    def at(rel):
+        return rel if point is None else rel.replace(S.FLIGHT_POINT_FIELD, point)
+
     out = []
     if study.mass_cases is None:
-        path, _ = _file_path(study, ac.file, "aircraft.file", base_dir, inputs)
+        rel = at(ac.file)
+        path, _ = _file_path(study, rel, "aircraft.file", base_dir, inputs)
         from dzvload.models import io as mio
 
         try:
             prefixes = mio.plant_prefixes(path)
         except DzvloadError as exc:
-            exc.where = str(exc.where or "").replace(str(path), ac.file)
+            exc.where = str(exc.where or "").replace(str(path), rel)
             raise relocated(exc, "aircraft.file", ModelError) from None
         for pre in prefixes or [None]:
-            raw = _read_model(path, ac.file, "aircraft.file", pre, "aircraft.file")
-            plant = _standard_names(study, raw, ac.file)
+            raw = _read_model(path, rel, "aircraft.file", pre, "aircraft.file")
+            plant = _standard_names(study, raw, rel)
             out.append((None, _meta_defaults(raw), "aircraft.file", pre or "1", plant))
         return out
     for i, m in enumerate(study.mass_cases):
         where = f"mass_cases[{i}].plant"
         own = m.plant is not None and m.plant.file is not None
-        rel, fwhere = (m.plant.file, f"{where}.file") if own else (ac.file, "aircraft.file")
+        rel, fwhere = (at(m.plant.file), f"{where}.file") if own else (at(ac.file), "aircraft.file")
         path, _ = _file_path(study, rel, fwhere, base_dir, inputs)
         prefix = m.plant.prefix if m.plant is not None else None
         if prefix is None and not own:
@@ -361,7 +381,10 @@ def _static_loads(spec: Optional[S.MassCaseSpec], default) -> dict[str, float]:
     return {k: got[k] for k in S.LOADS if k in got}
 
 
-def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] = None) -> list[MassCase]:
+def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] = None,
+               point: Optional[str] = None) -> list[MassCase]:
+    """Every mass case the study asks for, ready to simulate (at flight *point* of the study's
+    ``flight_points``; None: the plants as given)."""
     from dzvload.sim import ClosedLoop
 
     actuator = build_actuator(study)
@@ -369,11 +392,11 @@ def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] =
     resolved = []
     if not files:
         chain = study.aircraft.builtin == "bwb_fem"
-        for m, c, where in (_chain(study, inputs) if chain else _surrogate(study, base_dir, inputs)):
+        for m, c, where in (_chain(study, inputs, point) if chain else _surrogate(study, base_dir, inputs)):
             mc_id = str(m.id) if m is not None else str(_attr(c, "id"))
             resolved.append((m, c, where, mc_id, _attr(c, "plant")))
     else:
-        resolved = _file_cases(study, base_dir, inputs)
+        resolved = _file_cases(study, base_dir, inputs, point)
 
     out = []
     no_law = []
@@ -394,12 +417,12 @@ def mass_cases(study, base_dir: Path, inputs: list, warns: Optional[list[str]] =
             raise located(InputError, "mass_cases", "missing",
                        f"mass cases with {study.loop.type.upper()} gains: plant {mc_id!r} of aircraft.file has none in its meta") from None
         try:
-            loop = ClosedLoop(plant, ctrl, actuator, label=f"mass case {mc_id}")
+            loop = ClosedLoop(plant, ctrl, actuator, label=f"mass case {mc_id}" + (f" at {point}" if point else ""))
         except DzvloadError as exc:
             raise relocated(exc, "aircraft.signals" if files else where) from None
         out.append(MassCase(
             id=mc_id, name=name, where=where, fuel_fraction=None if fuel is None else float(fuel),
-            plant=plant, static_loads=_static_loads(m, default), loop=loop, gains=gains,
+            plant=plant, static_loads=_static_loads(m, default), loop=loop, gains=gains, flight_point=point,
         ))
     if no_law and warns is not None:
         warns.append(f"aircraft: no eta_z_law output and no {no_law[0]} to form it (Eq. 17): "

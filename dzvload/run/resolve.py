@@ -14,7 +14,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -29,6 +29,30 @@ from dzvload.run.checks import (
 )
 from dzvload.run.elements import FeedForward, build_controllers
 from dzvload.run.plants import MassCase, build_actuator, input_record, mass_cases
+
+
+@dataclass(frozen=True)
+class FlightPointInfo:
+    """A flight point of a study over flight points: its name and where it flies (from its
+    plants' meta, as ``dzvload model build --flight-point`` writes it; None where unknown)."""
+
+    name: str
+    mach: Optional[float] = None
+    altitude_m: Optional[float] = None
+    dynamic_pressure_pa: Optional[float] = None
+    speed_m_s: Optional[float] = None
+
+    @classmethod
+    def from_meta(cls, name: str, meta: dict) -> "FlightPointInfo":
+        """The point where a plant's meta says it flies (``mach``, ``altitude_m``,
+        ``dynamic_pressure_pa``, ``speed_m_s``, as dzvload model build writes them)."""
+
+        def num(key):
+            v = meta.get(key)
+            return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+        return cls(name=name, mach=num("mach"), altitude_m=num("altitude_m"),
+                   dynamic_pressure_pa=num("dynamic_pressure_pa"), speed_m_s=num("speed_m_s"))
 
 
 @dataclass
@@ -55,6 +79,11 @@ class Resolved:
         Input files read: ``{"role", "path", "sha256"}``.
     warnings : list of str
         One-line warnings (e.g. a filter whose DC gain is not 1).
+    flight_point : FlightPointInfo or None
+        The flight point of the mass cases (a study over ``flight_points``), else None.
+    envelope : list of Resolved
+        A study over flight points: every point resolved (mass cases at that point, the
+        rest shared), the reference point (this one) first; empty otherwise.
     """
 
     study: Any
@@ -67,16 +96,27 @@ class Resolved:
     simulated: list[str]
     inputs: list[dict[str, str]]
     warnings: list[str] = field(default_factory=list)
+    flight_point: Optional[FlightPointInfo] = None
+    envelope: list["Resolved"] = field(default_factory=list)
 
     @property
     def reference(self) -> str:
         """Label of the reference controller (type none)."""
         return next(c.label for c in self.controllers if c.element is None)
 
+    def flattened(self) -> "Resolved":
+        """The sweep and tuning layers' view of a study over flight points: every (mass case,
+        point) one mass case with id ``<id>@<point>`` (so a worst case over mass cases is the
+        worst over the envelope); the study itself when it has one flight point."""
+        if not self.envelope:
+            return self
+        mcs = [dataclasses.replace(mc, id=f"{mc.id}@{p.flight_point.name}") for p in self.envelope for mc in p.mass_cases]
+        return dataclasses.replace(self, mass_cases=mcs, envelope=[], flight_point=None)
+
     @property
     def n_cases(self) -> int:
-        """Size of the case matrix (mass cases x controllers)."""
-        return len(self.mass_cases) * len(self.controllers)
+        """Size of the case matrix (mass cases x controllers, at every flight point)."""
+        return sum(len(p.mass_cases) for p in self.envelope or [self]) * len(self.controllers)
 
 
 def time_grid(sim: S.SimulationSpec) -> np.ndarray:
@@ -136,27 +176,56 @@ def resolve(study, base_dir: Path | str, *, check: bool = True) -> Resolved:
     base_dir = Path(base_dir)
     inputs: list[dict[str, str]] = []
     warns: list[str] = []
-    mcs = mass_cases(study, base_dir, inputs, warns)
-    outputs = [str(o) for o in mcs[0].plant.outputs]
-    for mc in mcs[1:]:
+    names = flight_point_names(study)
+    at = {p: mass_cases(study, base_dir, inputs, warns, point=p) for p in names or [None]}
+    everyone = [mc for mcs in at.values() for mc in mcs]
+    first = everyone[0]
+    outputs = [str(o) for o in first.plant.outputs]
+    for mc in everyone[1:]:
         other = [str(o) for o in mc.plant.outputs]
         missing = [o for o in outputs if o not in other]
         if missing:
-            raise located(ModelError, mc.where, f"no output {missing[0]!r}", f"the same outputs in every mass case ({mcs[0].where} has {', '.join(outputs)})")
+            where = mc.where + (f" at flight point {mc.flight_point}" if mc.flight_point else "")
+            raise located(ModelError, where, f"no output {missing[0]!r}", f"the same outputs in every mass case ({first.where} has {', '.join(outputs)})")
     study = signals_of_the_model(study, outputs)
     record, engine = check_signals(study, outputs)
-    warns.extend(static_load_notes(study, mcs))
+    warns.extend(dict.fromkeys(static_load_notes(study, everyone)))   # once per mass case, whatever its points
     warns.extend(default_actuator_notes(study))
     ctrls = build_controllers(study, warns)
     t = time_grid(study.simulation)
     pilot = pilot_signal(study, t, base_dir, inputs)
     if check:
-        check_time_step(study, mcs, ctrls, warns)
+        for mcs in at.values():
+            check_time_step(study, mcs, ctrls, warns)
     else:
-        for mc in mcs:
+        for mc in everyone:
             mc.modes = mc.loop.modes()
-    return Resolved(study=study, base_dir=base_dir, time=t, pilot=pilot, mass_cases=mcs, controllers=ctrls,
-                    record=record, simulated=engine, inputs=inputs, warnings=warns)
+    points = [Resolved(study=study, base_dir=base_dir, time=t, pilot=pilot, mass_cases=mcs, controllers=ctrls,
+                       record=record, simulated=engine, inputs=inputs, warnings=warns,
+                       flight_point=None if p is None else FlightPointInfo.from_meta(p, mcs[0].plant.meta or {}))
+              for p, mcs in at.items()]
+    if names:
+        points[0].envelope = points
+    return points[0]
+
+
+def flight_point_names(study) -> list[str]:
+    """The names of the study's ``flight_points`` in order (``all``: the built-in bwb_fem's);
+    empty for a study at one flight point."""
+    from dzvload.run.plants import chain_point_names
+
+    fp = study.flight_points
+    if fp is None:
+        return []
+    if not isinstance(study.aircraft, S.BuiltinAircraft):
+        return list(fp)
+    known = chain_point_names()
+    if fp == "all":
+        return known
+    for i, name in enumerate(fp):
+        if name not in known:
+            raise located(InputError, f"flight_points[{i}]", repr(name), f"a flight point of the built-in bwb_fem: {', '.join(known)}")
+    return list(fp)
 
 
 def load_and_resolve(path: Path | str, *, check: bool = True) -> tuple[Resolved, str]:
@@ -210,7 +279,8 @@ def resolve_point(nominal: Resolved, study, base_dir: Path | str, sections) -> R
     sections = set(sections)
     base_dir = Path(base_dir)
     if not sections <= set(INCREMENTAL):
-        return resolve(study, base_dir)
+        full = resolve(study, base_dir)
+        return full.flattened() if not nominal.envelope else full
     res = dataclasses.replace(nominal, study=study)
     if "controllers" in sections:
         res.controllers = build_controllers(study)

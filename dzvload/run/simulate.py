@@ -76,17 +76,18 @@ def engine_input(loop, element, t: np.ndarray, pilot: np.ndarray, shaped: Option
     return loop.with_prefilter(element.num, element.den), pilot
 
 
-def case_inputs(res: Resolved) -> tuple[list[tuple[str, str]], list, list]:
+def case_inputs(res: Resolved, shaped: Optional[dict] = None) -> tuple[list[tuple[str, str]], list, list]:
     """The case matrix (mass case x controller) as the engine takes it.
 
     Returns
     -------
     (keys, loops, refs)
         ``keys[b] = (mass case id, controller label)``; ``loops[b]``, ``refs[b]`` from
-        :func:`engine_input` (a shaper's exact output computed once for all mass cases).
+        :func:`engine_input` (a shaper's exact output computed once for all mass cases,
+        and for every call given the same memo *shaped*).
     """
     keys, loops, refs = [], [], []
-    shaped: dict = {}
+    shaped = {} if shaped is None else shaped
     for mc in res.mass_cases:
         for c in res.controllers:
             keys.append((mc.id, c.label))
@@ -96,12 +97,13 @@ def case_inputs(res: Resolved) -> tuple[list[tuple[str, str]], list, list]:
     return keys, loops, refs
 
 
-def simulate_cases(res: Resolved) -> RunOutput:
-    """The case matrix (mass case x controller) in one batched :func:`dzvload.sim.simulate` call."""
+def simulate_cases(res: Resolved, shaped: Optional[dict] = None) -> RunOutput:
+    """The case matrix (mass case x controller) in one batched :func:`dzvload.sim.simulate` call
+    (*shaped*: a memo of the shapers' exact outputs, shared by the flight points of a study)."""
     from dzvload.sim import simulate
 
     ff = feedforward_outputs(res)
-    keys, loops, refs = case_inputs(res)
+    keys, loops, refs = case_inputs(res, shaped)
     try:
         sim = simulate(loops, res.time, refs, record=res.simulated, method=res.study.simulation.engine)
     except DzvloadError as exc:

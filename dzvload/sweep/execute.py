@@ -233,7 +233,7 @@ def plan(
     metrics = tuple(metrics or spec.metrics or ())
     study = _with_record(study, signals)
     with single_thread():
-        nominal = resolve(study, Path(base_dir))
+        nominal = resolve(study, Path(base_dir)).flattened()   # over flight points: (mass case, point) pairs
     design = make_design(spec)
     first = {p: float(design[p].iloc[0]) for p in [q.path for q in spec.parameters]}
     for i, prm in enumerate(spec.parameters):
@@ -426,7 +426,7 @@ def _nominal(key: str, study: Any, base_dir: str, shipped: Any = None) -> Any:
     if key not in _NOMINAL:
         _NOMINAL.clear()
         _FF_CACHE.clear()
-        _NOMINAL[key] = resolve(study, Path(base_dir))
+        _NOMINAL[key] = resolve(study, Path(base_dir)).flattened()
     return _NOMINAL[key]
 
 

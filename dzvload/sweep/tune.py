@@ -221,7 +221,7 @@ def setup(study: Any, base_dir: str | Path, spec: SweepSpec | None = None, tune:
             continue  # a swept field of a controller that is not tuned does not affect J
         sweep_paths.append((prm.path, p))
     with single_thread():
-        nominal = resolve(reduced, base_dir)
+        nominal = resolve(reduced, base_dir).flattened()   # over flight points: tuned for the worst of the envelope
     if obj.signal not in [str(o) for o in nominal.mass_cases[0].plant.outputs]:
         raise InputError("sweep.tune.objective.signal", obj.signal, f"a plant output: {', '.join(map(str, nominal.mass_cases[0].plant.outputs))}")
     _metric_fn(obj.metric)

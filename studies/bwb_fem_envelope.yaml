@@ -1,0 +1,1 @@
+../dzvload/data/studies/bwb_fem_envelope.yaml
