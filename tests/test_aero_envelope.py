@@ -132,6 +132,33 @@ def test_grid_build_in_worker_processes_gives_the_bytes_of_one_process(tmp_path,
         assert (one.parent / name).read_bytes() == (two.parent / name).read_bytes()
 
 
+@pytest.mark.dask
+@pytest.mark.slow(reason="four plant builds of the packaged BWB, two on a Dask LocalCluster (about 40 s)")
+def test_grid_build_on_a_dask_cluster_gives_the_bytes_of_one_process(tmp_path, capsys):
+    from distributed import LocalCluster
+
+    one, two = tmp_path / "a" / "p.npz", tmp_path / "b" / "p.npz"
+    pts = ["--flight-point", "M078_h11000", "--flight-point", "M085_h13000"]
+    _build([*pts, "--out", str(one)], capsys)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      host="127.0.0.1") as cluster:
+        got = _build([*pts, "--out", str(two), "--scheduler", cluster.scheduler_address], capsys)
+    assert [r["flight_point"] for r in got["cases"]] == ["M078_h11000", "M085_h13000"]
+    for name in ("p_mc4_M078_h11000.npz", "p_mc4_M085_h13000.npz"):
+        assert (one.parent / name).read_bytes() == (two.parent / name).read_bytes()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "--workers = 2: local processes only"),
+    (["--scheduler", "tcp://127.0.0.1:1", "--scheduler-file", "s.json"], "--scheduler-file = 's.json': one of"),
+])
+def test_a_dask_build_takes_one_executor(args, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "build", "--mass-case", "4", "--no-check", *args])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and len(err.splitlines()) == 1 and message in err, err
+
+
 def test_trim_at_a_flight_point(capsys):
     """`model trim --flight-point design` (the paper's point given by its dynamic pressure) is the
     trim at the description's own flight; at 9 km and Mach 0.70 the point's dynamic pressure is

@@ -7,7 +7,6 @@ happen inside the command functions.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Optional
@@ -151,6 +150,11 @@ def build_cmd(
                                                      "point of the description's flight_points (repeatable; all: "
                                                      "every one); default: its flight."),
     workers: int = typer.Option(1, "--workers", min=1, metavar="N", help="Local worker processes, one plant each."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="ADDRESS", help="Build on the Dask "
+                                            "cluster of this scheduler (tcp://HOST:PORT), one plant per task; its "
+                                            "workers must reach the description's modal files."),
+    scheduler_file: Optional[str] = typer.Option(None, "--scheduler-file", metavar="FILE", help="Build on the Dask "
+                                                 "cluster of this scheduler file (dask scheduler --scheduler-file)."),
     cache: Optional[Path] = typer.Option(None, "--cache", metavar="DIR", help="Reuse plants built before with the "
                                          "same description, point, options and dzvload (content hash); store new ones."),
 ) -> None:
@@ -164,8 +168,14 @@ def build_cmd(
 
     if strict and not check:
         raise InputError("--strict", True, "the check (--strict refuses what it finds; drop --no-check)")
+    if scheduler is not None and scheduler_file is not None:
+        raise InputError("--scheduler-file", scheduler_file, "one of --scheduler and --scheduler-file")
+    dask = scheduler is not None or scheduler_file is not None
+    if dask and workers > 1:
+        raise InputError("--workers", workers, "local processes only (the Dask cluster has its own workers)")
     with single_thread():
-        _build(config, mass_case, reduce, method, out, sas, json_out, check, strict, flight_point, workers, cache)
+        _build(config, mass_case, reduce, method, out, sas, json_out, check, strict, flight_point, workers, cache,
+               (scheduler, scheduler_file) if dask else None)
 
 
 def build_check(ac, m) -> dict:
@@ -338,8 +348,39 @@ def _points(cfg, names: list[str] | None) -> list[str | None]:
     return list(dict.fromkeys(names))
 
 
+def _results(todo: list, workers: int, dask: Optional[tuple]):
+    """The built plants of *todo* as they finish: local processes, or the Dask cluster of
+    *dask* = (scheduler address, scheduler file)."""
+    from dzvload.sweep.executors import dask_client, dask_results, local_results
+
+    if dask is None:
+        yield from local_results(_grid_task, todo, min(workers, len(todo)), 0)
+        return
+    import hashlib
+
+    cfg, options = todo[0][0]
+    label = "build-" + hashlib.sha256((cfg.model_dump_json() + repr(sorted(options.items()))).encode()).hexdigest()[:16]
+    with dask_client(*dask) as client:
+        yield from dask_results(_grid_task, todo, client, label=label)
+
+
+def _progress_bar(total: int):
+    """A rich progress bar of the plants on a terminal's stderr (None elsewhere)."""
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        return None
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("build plants"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   console=console, transient=True)
+    bar.add_task("build", total=total)
+    return bar
+
+
 def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, strict=False, flight_point=None,
-           workers=1, cache=None) -> None:
+           workers=1, cache=None, dask=None) -> None:
     import json
     import os
 
@@ -373,19 +414,26 @@ def _build(config, mass_case, reduce, method, out, sas, json_out, check=True, st
             if hit is not None:
                 results[i] = hit
     todo = [((cfg, options), i, grid[i]) for i in range(len(grid)) if i not in results]
-    tty = sys.stderr.isatty()
     if todo:
         from dzvload.models.io import npz_bytes
-        from dzvload.sweep.executors import local_results
 
-        for _tag, i, (row, plant), _dt in local_results(_grid_task, todo, min(workers, len(todo)), 0):
-            data = npz_bytes(plant) if plant is not None else None
-            results[i] = (row, data)
-            if cache is not None:
-                _to_cache(cache, keys[i], row, data)
-            if tty:   # progress on a terminal only; the summary follows on stdout
-                typer.echo(f"{_label(row)} ({len(results)}/{len(grid)}): built in {row['build_time_s']:.1f} s"
-                           + (f", checked in {row['check_time_s']:.1f} s" if check else ""), err=True)
+        bar = _progress_bar(len(grid))   # a terminal only; the summary follows on stdout
+        if bar is not None:
+            bar.start()
+            bar.update(bar.task_ids[0], completed=len(results))
+        try:
+            for _tag, i, (row, plant), _dt in _results(todo, workers, dask):
+                data = npz_bytes(plant) if plant is not None else None
+                results[i] = (row, data)
+                if cache is not None:
+                    _to_cache(cache, keys[i], row, data)
+                if bar is not None:
+                    bar.console.print(f"{_label(row)}: built in {row['build_time_s']:.1f} s"
+                                      + (f", checked in {row['check_time_s']:.1f} s" if check else ""))
+                    bar.update(bar.task_ids[0], completed=len(results))
+        finally:
+            if bar is not None:
+                bar.stop()
     rows = [results[i][0] for i in range(len(grid))]
     misfits = [f"{_label(r)}: the state space fails its check: " + "; ".join(r["check"]["problems"])
                for r in rows if check and r["check"]["problems"]]

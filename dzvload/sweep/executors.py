@@ -69,13 +69,16 @@ def local_results(fn: Callable, tasks: list[Task], jobs: int, max_restarts: int)
                 raise SimulationError("--jobs", jobs, f"worker processes that stay alive (the pool broke {restarts} times; chunks left: {left}...)")
 
 
-def dask_results(fn: Callable, tasks: list[Task], client: Any) -> Iterator[tuple[Any, int, Any, float]]:
-    """``fn(plan, chunk, tag)`` of every task computed on a Dask cluster, yielded as they finish."""
+def dask_results(fn: Callable, tasks: list[Task], client: Any, label: str | None = None) -> Iterator[tuple[Any, int, Any, float]]:
+    """``fn(plan, chunk, tag)`` of every task computed on a Dask cluster, yielded as they finish.
+
+    *label* names the tasks on the cluster (``dzvload-<label>-<chunk>``; default: the sweep
+    plan's key)."""
     from distributed import as_completed
 
     # The plan travels inside each task (not scattered): a task lost with its worker can be
     # run again anywhere, whatever other workers have died.
-    futs = [client.submit(fn, plan, c, tag, key=f"dzvload-sweep-{plan.key[:16]}-chunk-{c:06d}", pure=False)
+    futs = [client.submit(fn, plan, c, tag, key=f"dzvload-{label or 'sweep-' + plan.key[:16]}-chunk-{c:06d}", pure=False)
             for plan, c, tag in tasks]
     try:
         for f in as_completed(futs):
