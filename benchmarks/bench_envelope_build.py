@@ -73,7 +73,8 @@ def main() -> None:
            "per_plant_s": {"median": round(sorted(per)[len(per) // 2], 2), "min": round(min(per), 2),
                            "max": round(max(per), 2), "sum": round(sum(per), 1)},
            "failing_check": misfit, "sas_requirement_not_met": no_sas,
-           "equal_to_shipped": f"{len(same)} of {len(built)}"}
+           "equal_to_shipped": f"{len(same)} of {len(built)}",
+           "differing_from_shipped": [p.name for p in built if p.name not in same]}
     (ROOT / "benchmarks" / "envelope_build_results.json").write_text(json.dumps(res, indent=2) + "\n")
     lines = [
         "# Building the envelope's plants",
@@ -98,7 +99,8 @@ def main() -> None:
         f"Points where no SAS gain meets the requirement: {', '.join(no_sas) or 'none'}.",
         "",
         f"The plants written equal the shipped ones (`dzvload/data/aircraft/bwb_fem/envelope/`) byte for byte: "
-        f"{len(same)} of {len(built)}.",
+        f"{len(same)} of {len(built)}" + (f" (not: {', '.join(res['differing_from_shipped'])})" if len(same) < len(built)
+                                             else "") + ".",
         "",
     ]
     (ROOT / "benchmarks" / "ENVELOPE_BUILD.md").write_text("\n".join(lines))

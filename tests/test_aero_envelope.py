@@ -159,6 +159,24 @@ def test_a_dask_build_takes_one_executor(args, message, capsys):
     assert exc.value.code == 2 and len(err.splitlines()) == 1 and message in err, err
 
 
+@pytest.mark.parametrize("command", [["model", "trim"], ["model", "build", "--no-check"]])
+def test_a_point_that_cannot_be_trimmed_is_exit_2_at_its_yaml_path(command, tmp_path, capsys):
+    """Mach 0.05 at 19 km (q = 11 Pa) would need an angle of attack of hundreds of degrees."""
+    raw = yaml.safe_load(open(cfgmod.default_config_path()))
+    raw["flight_points"].append({"name": "slow", "mach": 0.05, "altitude_m": 19000.0})
+    cfg = tmp_path / "slow.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out" / "p.npz"
+    with pytest.raises(SystemExit) as exc:
+        main([*command, "--config", str(cfg), "--mass-case", "4", "--flight-point", "slow",
+              *(["--out", str(out)] if "build" in command else [])])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"error: flight_points[{len(raw['flight_points']) - 1}] = 'a 1 g trim at alpha ") and \
+        "|alpha| <= 15 deg and |elevator| <= 30 deg" in err, err
+    assert not out.exists()
+
+
 def test_trim_at_a_flight_point(capsys):
     """`model trim --flight-point design` (the paper's point given by its dynamic pressure) is the
     trim at the description's own flight; at 9 km and Mach 0.70 the point's dynamic pressure is

@@ -259,11 +259,17 @@ class AircraftFem(_Strict):
     flight_points: list[FlightPoint] = Field([], description="the envelope's points, `model build --flight-point`")
     reduce_states: int = Field(26, ge=1, description="default total states of the reduced model")
     _source: str = PrivateAttr("aircraft")
+    _flight_where: str = PrivateAttr("flight")
 
     @property
     def source(self) -> str:
         """Where the description came from (the YAML file), for error messages."""
         return self._source
+
+    @property
+    def flight_where(self) -> str:
+        """The YAML path of the flight condition flown: ``flight``, or ``flight_points[i]`` (:meth:`at_point`)."""
+        return self._flight_where
 
     @model_validator(mode="after")
     def _refs(self):
@@ -298,12 +304,13 @@ class AircraftFem(_Strict):
         """The description flown at the flight point ``name`` (None: its own ``flight``)."""
         if name is None:
             return self
-        point = next((f for f in self.flight_points if f.name == name), None)
-        if point is None:
+        i = next((k for k, f in enumerate(self.flight_points) if f.name == name), None)
+        if i is None:
             known = ", ".join(f.name for f in self.flight_points) or "none in the description"
             raise InputError("--flight-point", name, f"a flight point of {self.source} ({known})")
-        out = self.model_copy(update={"flight": point.flight(self.flight.gravity)})
+        out = self.model_copy(update={"flight": self.flight_points[i].flight(self.flight.gravity)})
         out._source = self._source
+        out._flight_where = f"flight_points[{i}]"
         return out
 
 

@@ -121,8 +121,18 @@ def mode_acceleration_rows(ac: Aircraft, full: ModalModel, n_elastic: int) -> np
     return (element_cut_rows(ac) @ phi / (full.modal_mass[j] * full.omega[j] ** 2)) @ phi.T
 
 
+#: The largest trim angle of attack and elevator deflection [rad] a 1 g trim may need: beyond
+#: them the linear (strip or doublet-lattice) aerodynamics, and the elevator's travel (the
+#: paper's +-30 deg, section 5), no longer hold, and the flight condition is refused.
+TRIM_MAX_ALPHA = np.radians(15.0)
+TRIM_MAX_ELEVATOR = np.radians(30.0)
+
+
 def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     """Solve the flexible 1g trim of one mass case (use a modal model with all modes).
+
+    A trim beyond :data:`TRIM_MAX_ALPHA` or :data:`TRIM_MAX_ELEVATOR` is a
+    :class:`~dzvload.errors.ModelError` at the flight condition's YAML path.
 
     Parameters
     ----------
@@ -168,6 +178,11 @@ def trim(ac: Aircraft, modal: ModalModel) -> TrimResult:
     except np.linalg.LinAlgError:
         raise ModelError("trim", None, "singular trim equations (divergence or no pitch control)") from None
     alpha, delta, qe = float(z[0]), float(z[1]), z[2:]
+    if not (abs(alpha) <= TRIM_MAX_ALPHA and abs(delta) <= TRIM_MAX_ELEVATOR):
+        raise ModelError(ac.config.flight_where, f"a 1 g trim at alpha {np.degrees(alpha):.4g} deg, elevator "
+                         f"{np.degrees(delta):.4g} deg (q = {q:.6g} Pa)",
+                         f"a flight condition the linear aerodynamics trims within |alpha| <= "
+                         f"{np.degrees(TRIM_MAX_ALPHA):.0f} deg and |elevator| <= {np.degrees(TRIM_MAX_ELEVATOR):.0f} deg")
     gen = np.zeros(modal.n_modes)
     gen[i_ry] = alpha
     gen[e_idx] = qe

@@ -160,8 +160,11 @@ def build_cmd(
 ) -> None:
     """Build full (and reduced) coupled aeroelastic plants from an FE/aero description (section 3).
 
-    Linear algebra runs on one BLAS thread, so the plants are the same from run to run
-    (the balanced reduction's small Hankel singular values depend on rounding).
+    Linear algebra runs on one BLAS thread, so a plant is the same from run to run when it
+    is the first a process builds (the balanced reduction's small Hankel singular values
+    depend on rounding). A plant built after others in the same process can round
+    differently: of the 70 envelope plants built on two workers, 6 differed from the shipped
+    ones, by up to 1.8e-5 of a response's peak (docs/architecture.md, Rules).
     """
     from dzvload.blas import single_thread
     from dzvload.errors import InputError

@@ -48,7 +48,7 @@ POLES_CSV = "envelope_poles.csv"
 POLE_RADIUS = 16.0
 
 
-def points_frame(points) -> "object":
+def points_frame(points):
     """``flight_points.csv``: one row per point (name, Mach, altitude [m], q [Pa], V [m/s]), in study order."""
     import pandas as pd
 
@@ -123,7 +123,7 @@ def summary_markdown(summary, titles: Mapping[str, str], reference_point: str) -
                 for r in sub.itertuples(index=False)]
         out += [f"### {title}", "", tabulate(rows, headers=["Load - controller", f"{reference_point} (mean)",
                                                              "envelope mean", "worst", "worst at", "best", "best at"],
-                                            tablefmt="github", floatfmt=".2f", numalign="right", disable_numparse=False), ""]
+                                            tablefmt="github", floatfmt=".2f", numalign="right"), ""]
     return "\n".join(out)
 
 
@@ -189,7 +189,7 @@ def claim_c7(df, *, metrics: Mapping[str, str], loads: Sequence[str], points: Se
     return out
 
 
-def poles_frame(envelope) -> "object":
+def poles_frame(envelope):
     """``envelope_poles.csv``: every pole of the bare airframe (``open``) and of the loop
     (``loop``, no actuator limit active) of each mass case at each point, upper half-plane
     and real axis, sorted by imaginary then real part [1/s, rad/s]."""
