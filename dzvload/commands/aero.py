@@ -160,11 +160,11 @@ def build_cmd(
 ) -> None:
     """Build full (and reduced) coupled aeroelastic plants from an FE/aero description (section 3).
 
-    Linear algebra runs on one BLAS thread, so a plant is the same from run to run when it
-    is the first a process builds (the balanced reduction's small Hankel singular values
-    depend on rounding). A plant built after others in the same process can round
-    differently: of the 70 envelope plants built on two workers, 6 differed from the shipped
-    ones, by up to 1.8e-5 of a response's peak (docs/architecture.md, Rules).
+    Linear algebra runs on one BLAS thread, and every plant of a grid is built as the first
+    work of a worker process of its own (locally, Python 3.11+): the balanced reduction's small Hankel
+    singular values depend on rounding, and a plant built after another in the same process
+    can come out in another balanced basis (docs/architecture.md, Rules). On a Dask cluster
+    a worker builds several plants, and their bytes can differ so.
     """
     from dzvload.blas import single_thread
     from dzvload.errors import InputError
@@ -356,8 +356,8 @@ def _results(todo: list, workers: int, dask: Optional[tuple]):
     *dask* = (scheduler address, scheduler file)."""
     from dzvload.sweep.executors import dask_client, dask_results, local_results
 
-    if dask is None:
-        yield from local_results(_grid_task, todo, min(workers, len(todo)), 0)
+    if dask is None:   # each plant the first work of a process of its own: the same bytes however many are built
+        yield from local_results(_grid_task, todo, workers, 0, fresh=True)
         return
     import hashlib
 
