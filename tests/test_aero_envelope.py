@@ -132,24 +132,6 @@ def test_grid_build_in_worker_processes_gives_the_bytes_of_one_process(tmp_path,
         assert (one.parent / name).read_bytes() == (two.parent / name).read_bytes()
 
 
-@pytest.mark.slow(reason="two plant builds of the packaged BWB, 60 states (about 50 s)")
-def test_the_same_plant_built_twice_in_one_command_has_the_same_bytes(tmp_path, capsys):
-    """Two flight points with the same flight: their plants are one plant. Built one after the
-    other in one process, the balanced reduction once came out in another basis (A off by 8 in
-    6561); every plant now is the first work of a process of its own."""
-    raw = yaml.safe_load(open(cfgmod.default_config_path()))
-    raw["flight_points"] = [{"name": n, "mach": 0.85, "dynamic_pressure": 11069.0} for n in ("a", "b")]
-    cfg = tmp_path / "twin.yaml"
-    cfg.write_text(yaml.safe_dump(raw))
-    with pytest.raises(SystemExit) as exc:
-        main(["model", "build", "--config", str(cfg), "--mass-case", "2", "--flight-point", "a", "--flight-point", "b",
-              "--reduce", "60", "--no-check", "--out", str(tmp_path / "p.npz")])
-    assert exc.value.code == 0, capsys.readouterr().err
-    a, b = np.load(tmp_path / "p_mc2_a.npz"), np.load(tmp_path / "p_mc2_b.npz")
-    for k in ("A", "B", "C", "D"):
-        assert a[k].tobytes() == b[k].tobytes(), k
-
-
 @pytest.mark.dask
 @pytest.mark.slow(reason="four plant builds of the packaged BWB, two on a Dask LocalCluster (about 40 s)")
 def test_grid_build_on_a_dask_cluster_gives_the_bytes_of_one_process(tmp_path, capsys):

@@ -160,3 +160,27 @@ def test_single_thread_limits_every_blas_library_even_one_loaded_later():
     assert out.returncode == 0, out.stderr
     n, threads = out.stdout.split(" ", 1)
     assert int(n) >= 1 and threads.strip() == "[1]", out.stdout
+
+
+@pytest.mark.slow(reason="two builds of mass case 2 of the packaged BWB reduced to 60 states (about 30 s)")
+def test_a_plant_is_the_same_bytes_whatever_numpys_global_random_state(bwb_chain):
+    """scipy's matrix logarithm (the band-limited gramians) estimates 1-norms from random
+    columns drawn from numpy's global generator. On mass case 2 the draws after seeds 0 and 1
+    gave two balanced bases of one response, so a plant's bytes depended on what its process
+    had computed before. The build is the same bytes after either, and leaves the caller's
+    generator where it was."""
+    from dzvload.aero.pipeline import build_case, select_cases
+    from dzvload.blas import single_thread
+
+    cfg, ac = bwb_chain
+    case = select_cases(cfg, 2)[0]
+    got = []
+    for seed in (0, 1):
+        np.random.seed(seed)
+        before = np.random.get_state()
+        with single_thread():
+            red = build_case(ac, case, 60).reduced.model
+        after = np.random.get_state()
+        assert after[0] == before[0] and np.array_equal(after[1], before[1]) and after[2:] == before[2:]
+        got.append([x.tobytes() for x in (red.A, red.B, red.C, red.D)])
+    assert got[0] == got[1]

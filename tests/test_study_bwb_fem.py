@@ -2,7 +2,7 @@
 
 * ``dzvload/data/aircraft/bwb_fem/bwb_mc4.npz`` is rebuilt from ``bwb_fem.yaml`` the way
   the study file documents (``--reduce 40 --sas``: Roger's fit, balanced SPA; one BLAS thread) and compared
-  by frequency response (the state basis is not compared) and by its 1 g loads.
+  by frequency response, by its 1 g loads and byte for byte.
 * Mass case 4 of ``studies/bwb_fem_pushpull.yaml`` (SAS only and DZV) through the whole
   runner path is compared with :func:`dzvload.sim.reference.reference_simulate`
   (solve_ivp, the tau -> 0 limit, given the shaped signal exactly): loads and elevator within
@@ -34,7 +34,7 @@ def _freqresp(a, b, c, d, w):
     return np.array([c @ np.linalg.solve(1j * wi * np.eye(n) - a, b[:, 0]) + d[:, 0] for wi in w])
 
 
-def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_build):
+def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_chain, bwb_build):
     from dzvload.aero.trim import LOAD_NAMES
 
     shipped = read_npz(SHIPPED / "bwb_mc4.npz")
@@ -45,7 +45,12 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_build):
     g_new = _freqresp(red.A, red.B, red.C, red.D, w)
     g_old = _freqresp(shipped.A, shipped.B, shipped.C, shipped.D, w)
     err = np.max(np.abs(g_new - g_old), axis=0) / np.max(np.abs(g_old), axis=0)
-    assert np.max(err) < 1e-4, dict(zip(red.outputs, err))  # rounding: ~2e-6 between processes
+    assert np.max(err) < 1e-6, dict(zip(red.outputs, err))
+    # and byte for byte: the file the documented command writes (plant, SAS gains, 1 g loads)
+    from dzvload.commands.aero import _plant
+    from dzvload.models.io import npz_bytes
+
+    assert npz_bytes(_plant(bwb_chain[1], m, True, True)) == (SHIPPED / "bwb_mc4.npz").read_bytes()
     for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation):
         assert shipped.meta["static_loads"][k] == pytest.approx(float(v), rel=1e-4, abs=1e-2)
     # the ROM matches the full model within the stated error up to 30 rad/s

@@ -49,6 +49,9 @@ from dzvload.aero.coupled import freqresp
 from dzvload.errors import InputError, ModelError
 from dzvload.models.statespace import Plant
 
+#: The seed of the random draws inside :func:`band_matrix`'s matrix logarithm.
+LOGM_SEED = 0
+
 
 def band_matrix(a, w_max: float) -> np.ndarray:
     """``S = (1 / 2 pi) int_{-w}^{w} (j v I - A)^-1 dv = (j / 2 pi) log((A + j w I)(A - j w I)^-1)`` (real)."""
@@ -57,9 +60,19 @@ def band_matrix(a, w_max: float) -> np.ndarray:
     n = a.shape[0]
     # M = (A + jwI)(A - jwI)^-1 by a solve, not an explicit inverse
     m = np.linalg.solve((a - 1j * w_max * np.eye(n)).T, (a + 1j * w_max * np.eye(n)).T).T
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # logm's 1e-13 accuracy notes
-        s = 1j / (2 * np.pi) * scipy.linalg.logm(m)
+    # logm picks its square roots and Pade degree from randomized 1-norm estimates
+    # (scipy.sparse.linalg.onenormest's random +-1 columns, from numpy's global generator): on the
+    # packaged aircraft two draws give two results 1e-13 apart, which the balancing turns into two
+    # bases of the reduced model. A fixed draw, the caller's generator state restored, makes the
+    # plant the same bytes in every process.
+    state = np.random.get_state()
+    np.random.seed(LOGM_SEED)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # logm's 1e-13 accuracy notes
+            s = 1j / (2 * np.pi) * scipy.linalg.logm(m)
+    finally:
+        np.random.set_state(state)
     return s.real
 
 

@@ -160,11 +160,8 @@ def build_cmd(
 ) -> None:
     """Build full (and reduced) coupled aeroelastic plants from an FE/aero description (section 3).
 
-    Linear algebra runs on one BLAS thread, and every plant of a grid is built as the first
-    work of a worker process of its own (locally, Python 3.11+): the balanced reduction's small Hankel
-    singular values depend on rounding, and a plant built after another in the same process
-    can come out in another balanced basis (docs/architecture.md, Rules). On a Dask cluster
-    a worker builds several plants, and their bytes can differ so.
+    Linear algebra runs on one BLAS thread, and a plant is the same bytes however and wherever
+    it is built (one process, local workers, a Dask cluster; docs/architecture.md, Rules).
     """
     from dzvload.blas import single_thread
     from dzvload.errors import InputError
@@ -356,8 +353,8 @@ def _results(todo: list, workers: int, dask: Optional[tuple]):
     *dask* = (scheduler address, scheduler file)."""
     from dzvload.sweep.executors import dask_client, dask_results, local_results
 
-    if dask is None:   # each plant the first work of a process of its own: the same bytes however many are built
-        yield from local_results(_grid_task, todo, workers, 0, fresh=True)
+    if dask is None:
+        yield from local_results(_grid_task, todo, min(workers, len(todo)), 0)
         return
     import hashlib
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 from typing import Any, Callable, Iterator
 
 from dzvload.blas import workers_single_threaded
@@ -21,16 +20,9 @@ from dzvload.errors import DzvloadError, InputError, SimulationError
 Task = tuple[Any, int, Any]
 
 
-def local_results(fn: Callable, tasks: list[Task], jobs: int, max_restarts: int,
-                  fresh: bool = False) -> Iterator[tuple[Any, int, Any, float]]:
-    """``fn(plan, chunk, tag)`` of every task computed locally, yielded as they finish.
-
-    *fresh*: every task in a worker process of its own, even with one job (Python 3.11 and
-    newer; before, tasks share workers), for work whose last bits depend on what the
-    process computed before (the aeroelastic build's balanced reduction).
-    """
-    fresh = fresh and sys.version_info >= (3, 11) and len(tasks) > 1
-    if not fresh and (jobs <= 1 or len(tasks) <= 1):
+def local_results(fn: Callable, tasks: list[Task], jobs: int, max_restarts: int) -> Iterator[tuple[Any, int, Any, float]]:
+    """``fn(plan, chunk, tag)`` of every task computed locally, yielded as they finish."""
+    if jobs <= 1 or len(tasks) <= 1:
         for plan, c, tag in tasks:
             yield fn(plan, c, tag)
         return
@@ -45,9 +37,8 @@ def local_results(fn: Callable, tasks: list[Task], jobs: int, max_restarts: int,
     ctx = mp.get_context("spawn")
     while todo:
         with workers_single_threaded():  # workers die with this process, whatever kills it
-            pool = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(todo))), mp_context=ctx,
-                                       initializer=die_with_parent, initargs=(os.getpid(),),
-                                       **({"max_tasks_per_child": 1} if fresh else {}))
+            pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx,
+                                       initializer=die_with_parent, initargs=(os.getpid(),))
         try:
             futs = {pool.submit(fn, plan, c, tag): key for key, (plan, c, tag) in todo.items()}
             broken = False
