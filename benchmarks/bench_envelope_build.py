@@ -91,7 +91,7 @@ def main() -> None:
         f"| again: every plant from the cache | {warm:.2f} |",
         f"| one flight point changed ({changed}: Mach -0.01): its {len(cases)} plants rebuilt | {one:.1f} |",
         "",
-        f"Per plant (build, reduction, SAS design and check, one process each): median {res['per_plant_s']['median']} s, "
+        f"Per plant (build, reduction, SAS design and check): median {res['per_plant_s']['median']} s, "
         f"{res['per_plant_s']['min']} to {res['per_plant_s']['max']} s; their sum, the grid on one process, "
         f"{res['per_plant_s']['sum']} s ({res['per_plant_s']['sum'] / cold:.2f}x the wall time above).",
         "",
