@@ -62,9 +62,9 @@ def band_matrix(a, w_max: float) -> np.ndarray:
     m = np.linalg.solve((a - 1j * w_max * np.eye(n)).T, (a + 1j * w_max * np.eye(n)).T).T
     # logm picks its square roots and Pade degree from randomized 1-norm estimates
     # (scipy.sparse.linalg.onenormest's random +-1 columns, from numpy's global generator): on the
-    # packaged aircraft two draws give two results 1e-13 apart, which the balancing turns into two
-    # bases of the reduced model. A fixed draw, the caller's generator state restored, makes the
-    # plant the same bytes in every process.
+    # packaged aircraft two draws give results that differ in the last digit (2.6e-16 of the
+    # largest entry), which the balancing turns into two bases of the reduced model. A fixed
+    # draw, the caller's generator state restored, makes the plant the same bytes in every process.
     state = np.random.get_state()
     np.random.seed(LOGM_SEED)
     try:
