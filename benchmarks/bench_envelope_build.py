@@ -1,13 +1,15 @@
 """The packaged aircraft's whole envelope grid built as the shipped plants are, as a whole process.
 
-    python benchmarks/bench_envelope_build.py [--workers 2]
+    python benchmarks/bench_envelope_build.py [--workers 2] [--ship]
 
 ``dzvload model build --flight-point all --reduce 60 --sas`` with the build's check, for every
 mass case and flight point of ``configs/aircraft/bwb_fem.yaml``, on local worker processes and
 into an empty cache; then the same command again (every plant from the cache); then with one
 flight point changed (only its plants rebuilt). No outside tool builds these plants, so the
 yardstick is the same grid on one process: the per-plant seconds the build reports, summed.
-Writes ``benchmarks/envelope_build_results.json`` and ``benchmarks/ENVELOPE_BUILD.md``.
+``--ship`` then puts the first run's plants in the place of the shipped ones (after comparing
+them), for when the plants change. Writes ``benchmarks/envelope_build_results.json`` and
+``benchmarks/ENVELOPE_BUILD.md``.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ def _build(config: Path, out: Path, cache: Path, workers: int) -> tuple[float, d
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--ship", action="store_true", help="replace the shipped envelope plants by this run's")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -54,6 +57,11 @@ def main() -> None:
         cold, rep = _build(CONFIG, tmp / "out" / "bwb.npz", cache, args.workers)
         built = sorted((tmp / "out").glob("bwb_mc*.npz"))
         same = [p.name for p in built if (SHIPPED / p.name).is_file() and (SHIPPED / p.name).read_bytes() == p.read_bytes()]
+        if args.ship:
+            for p in SHIPPED.glob("bwb_mc*.npz"):
+                p.unlink()
+            for p in built:
+                shutil.copyfile(p, SHIPPED / p.name)
         warm, _ = _build(CONFIG, tmp / "out2" / "bwb.npz", cache, args.workers)
         raw = yaml.safe_load(CONFIG.read_text())
         changed = raw["flight_points"][-1]["name"]
@@ -73,7 +81,7 @@ def main() -> None:
            "per_plant_s": {"median": round(sorted(per)[len(per) // 2], 2), "min": round(min(per), 2),
                            "max": round(max(per), 2), "sum": round(sum(per), 1)},
            "failing_check": misfit, "sas_requirement_not_met": no_sas,
-           "equal_to_shipped": f"{len(same)} of {len(built)}",
+           "equal_to_shipped": f"{len(same)} of {len(built)}", "shipped": args.ship,
            "differing_from_shipped": [p.name for p in built if p.name not in same]}
     (ROOT / "benchmarks" / "envelope_build_results.json").write_text(json.dumps(res, indent=2) + "\n")
     lines = [
@@ -98,9 +106,11 @@ def main() -> None:
         f"Plants failing the build's check against their GAFs: {', '.join(misfit) or 'none'}. "
         f"Points where no SAS gain meets the requirement: {', '.join(no_sas) or 'none'}.",
         "",
-        f"The plants written equal the shipped ones (`dzvload/data/aircraft/bwb_fem/envelope/`) byte for byte: "
-        f"{len(same)} of {len(built)}" + (f" (not: {', '.join(res['differing_from_shipped'])})" if len(same) < len(built)
-                                             else "") + ".",
+        (f"This run's plants are the shipped ones (`dzvload/data/aircraft/bwb_fem/envelope/`, `--ship`); of the "
+         f"plants shipped before, {len(same)} of {len(built)} had their bytes." if args.ship else
+         f"The plants written equal the shipped ones (`dzvload/data/aircraft/bwb_fem/envelope/`) byte for byte: "
+         f"{len(same)} of {len(built)}" + (f" (not: {', '.join(res['differing_from_shipped'])})" if len(same) < len(built)
+                                              else "") + "."),
         "",
     ]
     (ROOT / "benchmarks" / "ENVELOPE_BUILD.md").write_text("\n".join(lines))

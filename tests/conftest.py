@@ -65,7 +65,7 @@ def bwb_build(bwb_chain):
         if key not in built:
             air = ac
             if rfa is not None and rfa != cfg.rfa.method:
-                air = replace(ac, config=cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": rfa})}))
+                air = replace(ac, config=cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": rfa, "n_lag": 8})}))
             with single_thread():
                 built[key] = build_case(air, select_cases(cfg, mass_case)[0], reduce_states, method)
         return built[key]

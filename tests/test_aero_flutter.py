@@ -459,6 +459,8 @@ def test_model_build_searches_the_lag_count_that_passes_its_check(tmp_path, caps
     ({"method": "roger", "n_lag": "some"}, "rfa.n_lag: 'some' - a count from 1 to 40, or auto"),
     ({"method": "roger", "n_lag": 0}, "rfa.n_lag: 0 - a count from 1 to 40, or auto"),
     ({"method": "roger", "n_lag": "auto", "lags": [0.1, 0.4]}, "lags are given, so their count is fixed"),
+    ({"method": "roger", "n_lag": 12, "weight_k_floor": 0}, "rfa.weight_k_floor: 0 - "),
+    ({"method": "roger", "n_lag": 12, "weight_k_floor": "low"}, "rfa.weight_k_floor: 'low' - "),
 ])
 def test_a_bad_lag_count_names_its_yaml_path(tmp_path, capsys, rfa, message):
     import yaml

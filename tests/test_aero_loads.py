@@ -262,17 +262,20 @@ def _synthetic(seed):
     return ks, q, lags, dc, rng
 
 
-def test_roger_fit_is_linear_in_the_data():
+@pytest.mark.parametrize("weighted", [False, True])
+def test_roger_fit_is_linear_in_the_data(weighted):
     """Roger's fit is one linear least-squares operator applied entry by entry, its k = 0 value and
-    quasi-steady slopes included: rows T Q fitted by roger_fit itself are exactly T times the
+    quasi-steady slopes included, with or without the weights of the reduced frequencies (the
+    same for every entry): rows T Q fitted by roger_fit itself are exactly T times the
     fitted Q. The chain fits the cut loads of a Roger model this way (dzvload.aero.pipeline.fit_gaf),
     so they are the resultant of the fitted forces without refitting the modal rows."""
     ks, q, lags, dc, rng = _synthetic(3)
     t = rng.normal(size=(3, q.shape[1]))
     slope = rng.normal(size=q.shape[1:])
     slope[:, ~dc] = np.nan
-    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope)
-    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope)
+    w = rfa.relative_weights(ks, 0.05) if weighted else None
+    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope, weights=w)
+    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope, weights=w)
     scale = np.max(np.abs(fit.evaluate(ks)))
     assert np.allclose(rows.evaluate(ks), np.einsum("lr,krc->klc", t, fit.evaluate(ks)), rtol=0, atol=1e-9 * scale)
     assert np.allclose(rows.d, t @ fit.d, rtol=0, atol=1e-9 * np.max(np.abs(fit.d)))

@@ -120,8 +120,8 @@ def test_chain_rom_stable_accurate_and_exact_at_dc(mc4, one_blas_thread):
         assert int(np.sum(evr.real > 0)) == n_unst, n           # no spurious unstable pole
         assert abs(evr.real.max() - re_max) < 0.01 * re_max, n  # the pitch pole itself
         err = np.max(np.abs(freqresp(*_abcd(red), W_BAND)[:, :, 0] - gf) / peak)   # = max of response_error
-        # measured on bwb_fem.yaml with the minimum-state fit: 1.4-1.8 % from 29 to 31 states,
-        # 0.9-1.2 % from 32 on (below 29 it grows to 5-120 %: the order must hold the wing modes)
+        # measured on bwb_fem.yaml with the minimum-state fit (8 lags): 0.5-0.7 % from 29 to 31 states,
+        # 0.3-0.6 % from 32 on
         assert err < (0.02 if n < 32 else 0.013), (n, err)
         assert np.allclose(freqresp(*_abcd(red), [0.0])[0, :, 0], g0, rtol=1e-6, atol=1e-9 * np.abs(g0).max()), n
 

@@ -74,3 +74,49 @@ def test_bad_input():
         minimum_state_fit([0.0, 0.1], np.zeros((3, 2, 2)), [0.1])
     with pytest.raises(InputError):
         default_lags(1.0, 0)
+
+
+def test_weighted_roger_fit_is_the_weighted_least_squares_solution_entry_by_entry():
+    """roger_fit(weights=w) against a weighted least-squares problem set up directly for one
+    entry (real and imaginary parts of Q(ik) - Q(0) on the basis p, p^2, p/(p + gamma_j),
+    each row times w(k)) and solved by numpy: the same coefficients. Unweighted, the
+    solution differs (the data are not a Roger function), so the weights are applied."""
+    rng = np.random.default_rng(11)
+    ks = np.r_[0.0, np.geomspace(0.005, 2.5, 18)]
+    lags = np.array([0.05, 0.3, 1.1])
+    p = 1j * ks
+    base = rng.normal(size=(2, 3)) + 1j * rng.normal(size=(2, 3))
+    # not a Roger function: Theodorsen-like k log k and a resonance-like bump
+    q = (base[None] * (1.0 + p[:, None, None] * np.log(ks + 1e-3)[:, None, None])
+         + (p * p)[:, None, None] * rng.normal(size=(2, 3))
+         + (0.3 / (1.0 + 25.0 * (ks - 0.8) ** 2))[:, None, None])
+    q[0] = q[0].real
+    w = rfa_weights(ks)
+    fit = roger_fit(ks, q, lags, weights=w)
+    plain = roger_fit(ks, q, lags)
+    basis = np.column_stack([p, p * p] + [p / (p + g) for g in lags])
+    for r in range(2):
+        for c in range(3):
+            y = q[:, r, c] - q[0, r, c].real
+            a = np.vstack([basis.real * w[:, None], basis.imag * w[:, None]])
+            b = np.r_[y.real * w, y.imag * w]
+            coef = np.linalg.lstsq(a, b, rcond=None)[0]
+            got = np.r_[fit.a1[r, c], fit.a2[r, c], [fit.d[r, j * 3 + c] for j in range(3)]]
+            assert np.allclose(got, coef, rtol=1e-9, atol=1e-9 * np.max(np.abs(coef)))
+            assert fit.a0[r, c] == q[0, r, c].real
+    assert not np.allclose(fit.d, plain.d, rtol=1e-3)
+
+
+def rfa_weights(ks):
+    from dzvload.aero.rfa import relative_weights
+
+    return relative_weights(ks, 0.05)
+
+
+def test_relative_weights_are_one_below_the_floor_and_floor_over_k_above():
+    w = rfa_weights([0.0, 0.01, 0.05, 0.1, 2.5])
+    assert np.array_equal(w, [1.0, 1.0, 1.0, 0.5, 0.02])
+    from dzvload.aero.rfa import relative_weights
+
+    with pytest.raises(InputError, match="weight_k_floor"):
+        relative_weights([0.0, 0.1], 0.0)

@@ -27,11 +27,25 @@ FLIGHT = {"lo": {"mach": 0.70, "altitude_m": 9000.0, "dynamic_pressure_pa": 1000
           "hi": {"mach": 0.85, "altitude_m": 13000.0, "dynamic_pressure_pa": 8600.0, "speed_m_s": 251.0}}
 
 
-def _write(c, path, point):
+def _check(err: float, out: str) -> dict:
+    """A plant file's build check as dzvload model build writes it (commands.aero.check_meta)."""
+    problems = [] if err <= 0.05 else [f"its elevator response differs from the GAFs' by {err:.1%} of the peak"]
+    return {"passed": not problems, "problems": problems, "response_error_max": err - 0.001,
+            "response_error_worst_output": "Fz", "reduced_response_error_max": err,
+            "reduced_response_error_worst_output": out, "flutter_speed_difference": 0.004,
+            "response_tolerance": 0.05, "flutter_tolerance": 0.02}
+
+
+#: The build checks the plant files carry: mass case 7's file at "hi" failed its check.
+CHECKS = {("4", "lo"): (0.021, "Mx"), ("4", "hi"): (0.034, "My"), ("7", "lo"): (0.043, "Mx"), ("7", "hi"): (0.061, "Mx")}
+
+
+def _write(c, path, point, mc):
     from dzvload.models.io import write_npz
 
     plant = dataclasses.replace(c.plant, meta={"sas_gains": dict(c.sas_gains), "static_loads": dict(c.static_loads),
-                                               "fuel_fraction": c.fuel_fraction, "flight_point": point, **FLIGHT[point]})
+                                               "fuel_fraction": c.fuel_fraction, "flight_point": point, **FLIGHT[point],
+                                               "build_check": _check(*CHECKS[(mc, point)])})
     write_npz(plant, path)
 
 
@@ -66,8 +80,8 @@ def runs(tmp_path_factory):
     (tmp / "plants").mkdir()
     cases = {str(c.id): c for c in build_mass_cases(ids=[4, 7])}
     for mc, other in (("4", "7"), ("7", "4")):
-        _write(cases[mc], tmp / "plants" / f"mc{mc}_lo.npz", "lo")
-        _write(cases[other], tmp / "plants" / f"mc{mc}_hi.npz", "hi")
+        _write(cases[mc], tmp / "plants" / f"mc{mc}_lo.npz", "lo", mc)
+        _write(cases[other], tmp / "plants" / f"mc{mc}_hi.npz", "hi", mc)
     env = _run(tmp, "env", _study({k: f"plants/mc{k}_{{flight_point}}.npz" for k in ("4", "7")}, ["lo", "hi"]), "--no-plots")
     one = {p: _run(tmp, p, _study({k: f"plants/mc{k}_{p}.npz" for k in ("4", "7")}), "--no-plots") for p in ("lo", "hi")}
     return tmp, env, one
@@ -113,6 +127,23 @@ def test_the_envelope_summary_from_the_points_tables(runs):
     np.testing.assert_allclose(hi["4"], lo["7"], rtol=1e-9)
     report = (env / "report.md").read_text()
     assert "## Over the flight envelope" in report and "- **C7** (DZV keeps" in report
+
+
+def test_the_report_says_which_plants_failed_their_build_check(runs):
+    """The plants' build checks (their files' meta) in the report: one sentence over every
+    plant of every point, the worst written-model difference named, and a warning for the
+    plant that failed, also in the one-point study that flies it and not in the other."""
+    _, env, one = runs
+    report = (env / "report.md").read_text()
+    assert ("The build's check of each plant against its own GAFs (`dzvload model build`): 3 of 4 passed "
+            "(failed: mass case 7 at hi); the largest elevator-response difference 6.1 % of the peak (Mx, mass case 7 "
+            "at hi; at most 5 %), the largest flutter-speed difference from the p-k solution 0.4 %.") in report
+    warning = ("mass_cases[1] at flight point hi: its model file failed the build's check against its GAFs: its "
+               "elevator response differs from the GAFs' by 6.1% of the peak")
+    assert warning in report
+    assert "its model file failed" in (one["hi"] / "report.md").read_text()
+    lo = (one["lo"] / "report.md").read_text()
+    assert "its model file failed" not in lo and "2 of 2 passed; the largest elevator-response difference 4.3 %" in lo
 
 
 def test_the_envelope_score_is_the_tables_average_over_the_loads(runs):

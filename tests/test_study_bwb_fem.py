@@ -47,10 +47,12 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_chain, bwb_build):
     err = np.max(np.abs(g_new - g_old), axis=0) / np.max(np.abs(g_old), axis=0)
     assert np.max(err) < 1e-6, dict(zip(red.outputs, err))
     # and byte for byte: the file the documented command writes (plant, SAS gains, 1 g loads)
-    from dzvload.commands.aero import _plant
+    from dzvload.commands.aero import _plant, build_check
     from dzvload.models.io import npz_bytes
 
-    assert npz_bytes(_plant(bwb_chain[1], m, True, True)) == (SHIPPED / "bwb_mc4.npz").read_bytes()
+    check = build_check(bwb_chain[1], m)
+    assert npz_bytes(_plant(bwb_chain[1], m, True, True, check)) == (SHIPPED / "bwb_mc4.npz").read_bytes()
+    assert shipped.meta["build_check"]["passed"] and not check["problems"]
     for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation):
         assert shipped.meta["static_loads"][k] == pytest.approx(float(v), rel=1e-4, abs=1e-2)
     # the ROM matches the full model within the stated error up to 30 rad/s

@@ -221,6 +221,9 @@ class RfaCfg(_Strict):
         8, description="lag roots of the fit, 1 to 40; auto: the fewest of dzvload.aero.pipeline.LAG_LADDER "
         "whose state space passes the build's check against its GAFs")
     lags: Optional[list[float]] = Field(None, description="lag roots [-]; default spread over the k range")
+    weight_k_floor: Optional[float] = Field(
+        0.05, gt=0.0, description="Roger's fit weighs each tabulated k by min(1, weight_k_floor / k), about "
+        "the same relative accuracy at every k; null: unweighted")
 
     @field_validator("n_lag", mode="before")
     @classmethod

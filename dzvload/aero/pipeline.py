@@ -71,8 +71,9 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     if cfg.method == "roger":
         # one linear least-squares operator, entry by entry: the cut-load rows fitted by it are the
         # resultant of the fitted nodal forces, consistent with the modal rows by construction
-        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh),
-                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load))
+        wts = None if cfg.weight_k_floor is None else rfa.relative_weights(gaf.k, cfg.weight_k_floor)
+        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, weights=wts),
+                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, weights=wts))
     fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
     return fit, rfa.fit_rows(fit, gaf.k, gaf.q_load, slope0=s_load)
 
@@ -153,11 +154,13 @@ def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult,
 #: steps of 0.2 ms.
 FAST_FACTOR = 5.0
 
-#: Poles of a balanced model faster than this [1/s] are residualised too (DC exact): a balanced
-#: singular perturbation leaves now and then a real pole of a few thousand 1/s, which a 1 ms
-#: time step (the shipped studies', |lambda| dt <= 0.5) cannot take. The build's check against
-#: the GAFs certifies the result.
+#: A balanced model's poles may be no faster than this [1/s]: a balanced singular perturbation
+#: leaves now and then a real pole of several hundred 1/s, which a 1 ms time step (the shipped
+#: studies', |lambda| dt <= 0.5) cannot take. The nearest order within NEARBY_ORDERS states that
+#: has none is taken, else the fast poles are residualised (DC exact; :func:`.reduce.reduce_keep`).
+#: The build's check against the GAFs certifies the result.
 POLE_LIMIT = 500.0
+NEARBY_ORDERS = 3
 
 
 def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, method: str = "spa",
@@ -213,7 +216,7 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
             n_slow = int(np.sum(modal.omega[modal.n_rigid:] <= FAST_FACTOR * band[1]))
             pre = full if n_slow == modal.n_modes - modal.n_rigid else \
                 reduce_modal(full, full.n_states - 2 * (modal.n_modes - modal.n_rigid - n_slow)).model
-            red = reduce_keep(pre, keep, reduce_states, method, band, w_fast=POLE_LIMIT)
+            red = reduce_keep(pre, keep, reduce_states, method, band, w_fast=POLE_LIMIT, nearby=NEARBY_ORDERS)
         err = response_error(full, red.model, np.geomspace(band[0], band[1], 300))
     t6 = time.perf_counter()
     timings = {"modes": t1 - t0, "trim": t2 - t1, "gaf": t3 - t2, "rfa": t4 - t3, "state_space": t5 - t4,

@@ -142,30 +142,44 @@ def balanced_reduction(a, b, c, d, order: int, method: str = "spa", w_max: float
     hsv : array
         Hankel singular values of the gramians used, descending.
     """
-    import scipy.linalg
+    basis = BalancedBasis(a, b, c, d, method, w_max)
+    return (*basis.reduced(order), basis.hsv)
 
-    if method not in ("spa", "truncate"):
-        raise InputError("--method", method, "spa or truncate")
-    n = a.shape[0]
-    if not 1 <= order <= n:
-        raise InputError("--reduce", order, f"between 1 and {n} states for this block")
-    if np.max(np.linalg.eigvals(a).real) >= 0:
-        raise ModelError("reduce", None, "the elastic block is not stable (flutter or divergence at this q)")
-    # diagonal similarity (exact powers of 2) against the bad scaling of modal/lag coordinates
-    _, (sc, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
-    a_s, b_s, c_s = a / sc[:, None] * sc[None, :], b / sc[:, None], c * sc[None, :]
-    p, q = gramians(a_s, b_s, c_s, w_max, stable=True)
-    lc, lo = _sqrt_factor(p), _sqrt_factor(q)
-    u, sv, vt = np.linalg.svd(lo.T @ lc, full_matrices=False)
-    hsv = np.r_[sv, np.zeros(n - len(sv))]
-    if order > len(sv) or sv[order - 1] <= 0.0:
-        raise ModelError("reduce", order, f"the block has only {int(np.sum(sv > 0))} states above rounding")
-    s_half = 1.0 / np.sqrt(sv[:order])
-    v1 = lc @ vt[:order].T * s_half[None, :]         # n x r, W1^T V1 = I
-    w1 = lo @ u[:, :order] * s_half[None, :]
-    if method == "truncate" or order == n:
-        ar, br, cr, dr = w1.T @ a_s @ v1, w1.T @ b_s, c_s @ v1, d.copy()
-    else:
+
+class BalancedBasis:
+    """The balancing of a stable system (:func:`balanced_reduction`), computed once for
+    reductions to several orders (:meth:`reduced`)."""
+
+    def __init__(self, a, b, c, d, method: str = "spa", w_max: float | None = None):
+        import scipy.linalg
+
+        if method not in ("spa", "truncate"):
+            raise InputError("--method", method, "spa or truncate")
+        if np.max(np.linalg.eigvals(a).real) >= 0:
+            raise ModelError("reduce", None, "the elastic block is not stable (flutter or divergence at this q)")
+        self.n, self.method, self.d = a.shape[0], method, d
+        # diagonal similarity (exact powers of 2) against the bad scaling of modal/lag coordinates
+        _, (sc, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+        self.a, self.b, self.c = a / sc[:, None] * sc[None, :], b / sc[:, None], c * sc[None, :]
+        p, q = gramians(self.a, self.b, self.c, w_max, stable=True)
+        self.lc, self.lo = _sqrt_factor(p), _sqrt_factor(q)
+        self.u, self.sv, self.vt = np.linalg.svd(self.lo.T @ self.lc, full_matrices=False)
+        self.hsv = np.r_[self.sv, np.zeros(self.n - len(self.sv))]
+
+    def reduced(self, order: int):
+        """``(ar, br, cr, dr)`` of the reduced system of ``order`` states."""
+        import scipy.linalg
+
+        n, a_s, b_s, c_s, d, sv = self.n, self.a, self.b, self.c, self.d, self.sv
+        if not 1 <= order <= n:
+            raise InputError("--reduce", order, f"between 1 and {n} states for this block")
+        if order > len(sv) or sv[order - 1] <= 0.0:
+            raise ModelError("reduce", order, f"the block has only {int(np.sum(sv > 0))} states above rounding")
+        s_half = 1.0 / np.sqrt(sv[:order])
+        v1 = self.lc @ self.vt[:order].T * s_half[None, :]         # n x r, W1^T V1 = I
+        w1 = self.lo @ self.u[:, :order] * s_half[None, :]
+        if self.method == "truncate" or order == n:
+            return w1.T @ a_s @ v1, w1.T @ b_s, c_s @ v1, d.copy()
         # SPA from the dominant subspaces: x = V1 z1 + V2 z2, V2 = null(W1^T), W2 ~ null(V1^T)
         v2 = scipy.linalg.null_space(w1.T)
         w2 = scipy.linalg.null_space(v1.T)
@@ -177,9 +191,7 @@ def balanced_reduction(a, b, c, d, order: int, method: str = "spa", w_max: float
             raise ModelError("reduce", order, "the residualised balanced states are singular") from None
         xa, xb = x[:, :order], x[:, order:]
         c2 = c_s @ v2
-        ar, br = a11 - a12 @ xa, w1.T @ b_s - a12 @ xb
-        cr, dr = c_s @ v1 - c2 @ xa, d - c2 @ xb
-    return ar, br, cr, dr, hsv
+        return a11 - a12 @ xa, w1.T @ b_s - a12 @ xb, c_s @ v1 - c2 @ xa, d - c2 @ xb
 
 
 def residualise_fast(a, b, c, d, w_fast: float):
@@ -234,7 +246,7 @@ def port_scales(full: Plant, keep: np.ndarray, w: np.ndarray) -> tuple[np.ndarra
 
 def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
                 w_band: tuple[float, float] = (0.1, 30.0), w_max: float | None = 45.0,
-                w_fast: float | None = None) -> Reduction:
+                w_fast: float | None = None, nearby: int = 0) -> Reduction:
     """Reduce the states not in ``keep_names`` to reach ``n_states`` in total (section 3.4).
 
     Parameters
@@ -251,8 +263,16 @@ def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
     w_max : float, optional
         Upper limit [rad/s] of the band-limited gramians (None: full band).
     w_fast : float, optional
-        Residualise the reduced block's poles faster than this [1/s] (:func:`residualise_fast`):
-        the model then has fewer than ``n_states`` states, one per pole removed.
+        The reduced block's poles may be no faster than this [1/s]. When the balanced model
+        of the asked order has faster ones, the nearest order within ``nearby`` states
+        (``n_states + 1, n_states - 1, n_states + 2, ...``) without any is taken; when
+        there is none, the fast poles of the asked order are residualised
+        (:func:`residualise_fast`: one state fewer per pole). A residualised fast pole of a
+        balanced model can carry a large quasi-static gain, and its lost lag then shows
+        across the band (on the packaged aircraft up to a quarter of a wing-root load's peak),
+        so another order is the better model.
+    nearby : int
+        How far from ``n_states`` to look for an order without fast poles.
     """
     keep = np.array([full.states.index(s) for s in keep_names], dtype=int)
     el = np.setdiff1d(np.arange(full.n_states), keep)
@@ -270,9 +290,21 @@ def reduce_keep(full: Plant, keep_names, n_states: int, method: str = "spa",
     b_t = np.hstack([b_e, a_ek * s_xk[None, :]])
     c_t = np.vstack([c_e / s_y[:, None], a_ke / s_dxk[:, None]])
     d_t = np.zeros((c_t.shape[0], b_t.shape[1]))
-    ar, br, cr, dr, hsv = balanced_reduction(a_ee, b_t, c_t, d_t, r, method, w_max)
-    if w_fast is not None:
-        ar, br, cr, dr = residualise_fast(ar, br, cr, dr, w_fast)
+    basis = BalancedBasis(a_ee, b_t, c_t, d_t, method, w_max)
+    hsv = basis.hsv
+    ar, br, cr, dr = basis.reduced(r)
+    if w_fast is not None and np.max(np.abs(np.linalg.eigvals(ar))) > w_fast:
+        tries = [r + s * k for k in range(1, nearby + 1) for s in (1, -1) if 1 <= r + s * k <= len(el)]
+        for rt in tries:
+            try:
+                cand = basis.reduced(rt)
+            except ModelError:
+                continue
+            if np.max(np.abs(np.linalg.eigvals(cand[0]))) <= w_fast:
+                ar, br, cr, dr, r = (*cand, rt)
+                break
+        else:
+            ar, br, cr, dr = residualise_fast(ar, br, cr, dr, w_fast)
     n_bal = ar.shape[0]
     # unscale
     in_s = np.r_[1.0, 1.0 / s_xk]

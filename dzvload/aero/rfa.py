@@ -101,6 +101,20 @@ def default_lags(k_max: float, n_lag: int) -> np.ndarray:
     return 1.7 * k_max * (j / (n_lag + 1.0)) ** 2
 
 
+def relative_weights(ks, k_floor: float) -> np.ndarray:
+    """Least-squares weights ``min(1, k_floor / k)`` of the reduced frequencies ``ks``.
+
+    Unsteady GAFs grow with k (the apparent mass like k^2), so an unweighted fit spends
+    its accuracy on the largest k and leaves the low ones, where the flight mechanics
+    live, to a fraction of a per cent of the largest entries. These weights fit every k
+    above ``k_floor`` to about the same relative accuracy and weigh the k below it alike.
+    """
+    ks = np.asarray(ks, float)
+    if not k_floor > 0:
+        raise InputError("rfa.weight_k_floor", k_floor, "must be > 0")
+    return np.minimum(1.0, k_floor / np.maximum(ks, 1e-300))
+
+
 # ----------------------------------------------------------------------------- helpers
 def _stack(z: np.ndarray) -> np.ndarray:
     """Complex (n_k, ...) -> real (2 n_k, ...): real parts then imaginary parts."""
@@ -127,8 +141,9 @@ class _Problem:
     :func:`minimum_state_fit`), ``"c"`` columns without ``A1, A2``.
     """
 
-    def __init__(self, ks, q, lags, derivative_cols, slope0=None):
+    def __init__(self, ks, q, lags, derivative_cols, slope0=None, weights=None):
         self.ks, self.q, self.fixed_a0 = _check(ks, q)
+        self.wt = None if weights is None else np.tile(np.asarray(weights, float), 2)
         n_k, n_r, n_c = self.q.shape
         self.lags = np.asarray(lags, float)
         if np.any(self.lags <= 0):
@@ -156,15 +171,20 @@ class _Problem:
         for g, _ in self.groups:
             cols = [] if self.fixed_a0 else [np.ones_like(p)]
             cols += {"d": [p, p * p], "s": [p * p], "c": []}[g]
-            self.bases[g] = _stack(np.column_stack(cols)) if cols else np.zeros((2 * n_k, 0))
+            self.bases[g] = self._w(_stack(np.column_stack(cols))) if cols else np.zeros((2 * n_k, 0))
             self.proj[g] = self._projector(self.bases[g])
-            self.lmat[g] = _stack(lag_s if g == "s" else lag_f)   # (2nk, nlag)
-        self.rs = _stack(self.resid)  # (2nk, nr, nc)
+            self.lmat[g] = self._w(_stack(lag_s if g == "s" else lag_f))   # (2nk, nlag)
+        self.rs = self._w(_stack(self.resid))  # (2nk, nr, nc)
         # H_g = L_g^T P_g R  (nlag, nr, ncols in group)
         self.h = {g: (self.lmat[g].T @ (self.proj[g] @ self.rs[:, :, cols].reshape(2 * n_k, -1))).reshape(
                       len(self.lags), n_r, len(cols))
                   for g, cols in self.groups}
         self.lpl = {g: self.lmat[g].T @ self.proj[g] @ self.lmat[g] for g, _ in self.groups}
+
+    def _w(self, z):
+        if self.wt is None:
+            return z
+        return z * self.wt.reshape((-1,) + (1,) * (z.ndim - 1))
 
     @staticmethod
     def _projector(basis: np.ndarray) -> np.ndarray:
@@ -197,7 +217,7 @@ class _Problem:
         lag_s = lag_f - p[:, None] / lags[None, :]
         for g, cols in self.groups:
             lagpart = _lag_part(d, lag_s if g == "s" else lag_f, e[:, cols])
-            r = self.rs[:, :, cols] - _stack(lagpart)
+            r = self.rs[:, :, cols] - self._w(_stack(lagpart))
             b = self.bases[g]
             if b.shape[1]:
                 coef, *_ = np.linalg.lstsq(b, r.reshape(2 * n_k, -1), rcond=None)
@@ -235,7 +255,7 @@ def _check_slope(slope0, n_r: int, n_c: int, dc: np.ndarray) -> tuple[np.ndarray
     return s0, sc
 
 
-def roger_fit(ks, q, lags, derivative_cols=None, slope0=None) -> RationalApprox:
+def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None) -> RationalApprox:
     """Roger's approximation, linear least squares entry by entry (Eq. 10, Roger form).
 
     Parameters
@@ -251,6 +271,10 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None) -> RationalApprox:
     slope0 : array (n_rows, n_cols), optional
         Slopes ``dQ/dp`` at ``p = 0`` to match exactly, NaN in free columns (see
         :func:`minimum_state_fit`).
+    weights : array (n_k,), optional
+        Weight of each reduced frequency in the least squares (real and imaginary parts
+        alike; :func:`relative_weights`); default all 1. The same for every entry, so the
+        fit stays one linear operator on the data.
 
     Returns
     -------
@@ -258,7 +282,7 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None) -> RationalApprox:
         ``kind="roger"``; ``d`` is ``[A_3 .. A_{n+2}]`` (n_rows, n_lag n_cols) and ``e`` the
         matching stack of identities, ``lags`` repeated per column.
     """
-    pr = _Problem(ks, q, lags, derivative_cols, slope0)
+    pr = _Problem(ks, q, lags, derivative_cols, slope0, weights)
     n_k, n_r, n_c = pr.q.shape
     nl = len(pr.lags)
     alag = np.zeros((nl, n_r, n_c))

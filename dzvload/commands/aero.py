@@ -96,8 +96,9 @@ def case_report(ac, m) -> dict:
     return out
 
 
-def _plant(ac, m, reduced: bool, sas: bool = False):
-    """The built plant; with ``sas`` its meta carries SAS gains designed on it and the 1 g loads."""
+def _plant(ac, m, reduced: bool, sas: bool = False, check: dict | None = None):
+    """The built plant; with ``sas`` its meta carries SAS gains designed on it and the 1 g loads,
+    with ``check`` (a :func:`build_check`) what :func:`check_meta` keeps of it."""
     from dataclasses import replace
 
     from dzvload.aero.trim import LOAD_NAMES
@@ -110,6 +111,8 @@ def _plant(ac, m, reduced: bool, sas: bool = False):
             "static_loads": {k: float(v) for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation)},
             # for dzvload sweep's plant.modes: the modal states, or the balanced states that replace them
             "elastic_states": [s for s in ss.states if s.startswith(("xi", "bal"))]}
+    if check is not None:           # a study's report says whether its plants passed
+        meta["build_check"] = check_meta(check)
     plant = replace(ss, name=f"{ac.config.name}_mc{m.case.number}", meta=meta)
     if sas:
         import numpy as np
@@ -221,6 +224,23 @@ def build_check(ac, m) -> dict:
     return {**out, "flutter": fl, "problems": problems}
 
 
+def check_meta(check: dict) -> dict:
+    """What a plant file keeps of its :func:`build_check`: the largest response differences
+    (full and, if reduced, the written model), the flutter-speed difference, the
+    tolerances and the problems (none: passed)."""
+    from dzvload.aero import verify
+
+    out = {"passed": not check["problems"], "problems": list(check["problems"]),
+           "response_error_max": check["response_error_max"],
+           "response_error_worst_output": check["response_error_worst_output"],
+           "flutter_speed_difference": check["flutter"]["flutter_speed_difference"],
+           "response_tolerance": verify.RESPONSE_TOLERANCE, "flutter_tolerance": verify.FLUTTER_TOLERANCE}
+    if "reduced_response_error_max" in check:
+        out["reduced_response_error_max"] = check["reduced_response_error_max"]
+        out["reduced_response_error_worst_output"] = check["reduced_response_error_worst_output"]
+    return out
+
+
 def _label(r: dict) -> str:
     return f"mass case {r['mass_case']}" + (f" at {r['flight_point']}" if r.get("flight_point") else "")
 
@@ -256,7 +276,7 @@ def build_job(cfg, number: int, point: str | None, reduce, method: str, sas: boo
         row["check_time_s"] = round(time.perf_counter() - t1, 3)
     plant = None
     if want_plant:
-        plant = _plant(ac, m, reduce is not None, sas)
+        plant = _plant(ac, m, reduce is not None, sas, row.get("check"))
         if point is not None:       # a study over the envelope reads where the plant flies from its meta
             plant.meta["flight_point"] = point
             plant.meta["altitude_m"] = row["flight"]["altitude_m"]

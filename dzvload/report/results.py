@@ -73,6 +73,35 @@ def _aircraft_words(res) -> str:
     return "the model files " + ", ".join(f"`{n}` (SHA-256 {h}...)" for n, h in files)
 
 
+def _model_check_words(res) -> str:
+    """The plants' build checks against their GAFs (their meta ``build_check``, as
+    ``dzvload model build`` writes it), in one sentence; empty when no plant carries one."""
+    mcs = [mc for p in (res.envelope or [res]) for mc in p.mass_cases]
+    checked = [(mc, mc.plant.meta["build_check"]) for mc in mcs if "build_check" in (getattr(mc.plant, "meta", None) or {})]
+    if not checked:
+        return ""
+
+    def where(mc):
+        return f"mass case {mc.id}" + (f" at {mc.flight_point}" if mc.flight_point else "")
+
+    def written(chk):     # the model the study flies: the reduced one where the build reduced it
+        return chk.get("reduced_response_error_max", chk["response_error_max"]), \
+            chk.get("reduced_response_error_worst_output", chk["response_error_worst_output"])
+
+    mc, chk = max(checked, key=lambda c: written(c[1])[0])
+    err, out = written(chk)
+    failed = [where(m) for m, c in checked if not c["passed"]]
+    flut = [c["flutter_speed_difference"] for _, c in checked if c["flutter_speed_difference"] is not None]
+    text = (f"The build's check of each plant against its own GAFs (`dzvload model build`): "
+            f"{len(checked) - len(failed)} of {len(checked)} passed"
+            + (f" (failed: {', '.join(failed)})" if failed else "")
+            + f"; the largest elevator-response difference {100 * err:.1f} % of the peak ({out}, {where(mc)}; "
+            f"at most {100 * chk['response_tolerance']:g} %)")
+    if flut:
+        text += f", the largest flutter-speed difference from the p-k solution {100 * max(flut):.1f} %"
+    return text + "."
+
+
 def _aircraft_table(res) -> str:
     """One Markdown row per mass case: fuel, loop gains, its lightly damped modes, its 1 g loads."""
     from tabulate import tabulate
@@ -261,6 +290,7 @@ def write_results(
         elements=[_element_line(c) for c in res.controllers],
         warnings=list(res.warnings),
         aircraft=_aircraft_words(res),
+        model_check=_model_check_words(res),
         aircraft_table=_aircraft_table(res),
     )
     from dzvload.report import paper

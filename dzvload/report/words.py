@@ -87,6 +87,8 @@ class ReportContext:
         The aircraft in words (for the comparison with the paper's).
     aircraft_table : str
         Markdown table of the mass cases (fuel, loop gains, modes, 1 g loads).
+    model_check : str
+        The plants' build checks against their GAFs in one sentence (empty: none recorded).
     """
 
     title: str
@@ -106,6 +108,7 @@ class ReportContext:
     warnings: list[str] = field(default_factory=list)
     aircraft: str = ""
     aircraft_table: str = ""
+    model_check: str = ""
 
 
 class _Lookup:
@@ -485,6 +488,8 @@ def build_report(df, ctx: ReportContext, peak_table_md: str, absorbed_table_md: 
     if ctx.aircraft_table:
         lines += ["## Aircraft", "", f"{ctx.aircraft[:1].upper() + ctx.aircraft[1:]}." if ctx.aircraft else "", "",
                   ctx.aircraft_table, ""]
+        if ctx.model_check:
+            lines += [ctx.model_check, ""]
     lines.append(
         "Reductions are Eq. 26 against the reference "
         f"`{ctx.reference}` (positive: lower than without feed-forward); peaks are taken on the {basis}; "

@@ -144,6 +144,20 @@ def static_load_notes(study, mcs: list[MassCase]) -> list[str]:
     return notes
 
 
+def model_check_notes(mcs: list[MassCase]) -> list[str]:
+    """One note per plant whose file says it failed ``dzvload model build``'s check of its
+    state space against its own GAFs (the plant's meta ``build_check``, when the build
+    checked it)."""
+    notes = []
+    for mc in mcs:
+        chk = (getattr(mc.plant, "meta", None) or {}).get("build_check")
+        if chk and not chk.get("passed", True):
+            at = f" at flight point {mc.flight_point}" if mc.flight_point else ""
+            notes.append(f"{mc.where}{at}: its model file failed the build's check against its GAFs: "
+                         + "; ".join(chk.get("problems") or ["no reason recorded"]))
+    return notes
+
+
 def default_actuator_notes(study) -> list[str]:
     """A note when the study gives no ``actuator`` section (or no ``actuator.elevator``)."""
     given = "actuator" in study.model_fields_set and "elevator" in study.actuator.model_fields_set

@@ -24,6 +24,7 @@ from dzvload.run.checks import (
     check_signals,
     check_time_step,
     default_actuator_notes,
+    model_check_notes,
     signals_of_the_model,
     static_load_notes,
 )
@@ -190,6 +191,7 @@ def resolve(study, base_dir: Path | str, *, check: bool = True) -> Resolved:
     study = signals_of_the_model(study, outputs)
     record, engine = check_signals(study, outputs)
     warns.extend(dict.fromkeys(static_load_notes(study, everyone)))   # once per mass case, whatever its points
+    warns.extend(model_check_notes(everyone))
     warns.extend(default_actuator_notes(study))
     ctrls = build_controllers(study, warns)
     t = time_grid(study.simulation)

@@ -45,8 +45,8 @@ components:
     elements: [18]
     lifting: {axis_chord_fraction: 0.375, cl_alpha: auto}
     stations:
-      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 3.3474e+8, ei_in: 3.0e+11, mass: 1196.60, cg_aft: 0.6, i_torsion: 2.4669e+4}
-      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 6.6945e+6, ei_in: 6.0e+9, mass: 224.15, cg_aft: 0.3, i_torsion: 339.40}
+      - {axis: [20.0, 16.0, 0.6], chord: 16.0, incidence_deg: 3.5, ea: 5.0e10, gj: 3.6e+9, ei_out: 3.4043e+8, ei_in: 3.0e+11, mass: 1210.54, cg_aft: 0.6, i_torsion: 2.4956e+4}
+      - {axis: [33.3, 40.0, 2.7], chord: 4.0, incidence_deg: 1.5, ea: 1.0e10, gj: 9.0e+7, ei_out: 6.8084e+6, ei_in: 6.0e+9, mass: 227.63, cg_aft: 0.3, i_torsion: 344.68}
 point_masses:
   - {name: cockpit,  at: [4.0, 0.0, 0.5],  mass: 4000.0, component: spine}
   - {name: systems,  at: [8.0, 0.0, 0.0], mass: 12000.0, component: spine}
@@ -68,7 +68,7 @@ aero:
   k: [0.0, 0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5]
   cd0: 0.010
   oswald: 0.85
-rfa: {method: roger, n_lag: 10}  # each GAF column its own 10 lag terms: the state space passes its build check
+rfa: {method: roger, n_lag: 12}  # each GAF column its own 12 lag terms, weighted (weight_k_floor): every plant passes its build check
 mass_cases:
   - {number: 1, fuel_fraction: 0.0}
   - {number: 2, fuel_fraction: 0.0625}
