@@ -99,8 +99,13 @@ def test_two_dominant_eta_z_peaks_of_mass_case_4(bwb):
 
 
 def test_reduced_model_matches_full_model_to_30_rad_s(bwb):
+    """Asked for 40 states, mass case 4's build takes 37: the balanced models of 38 to 44 states
+    have a pole faster than POLE_LIMIT (the nearest order without one, NEARBY_ORDERS)."""
+    from dzvload.aero.pipeline import POLE_LIMIT
+
     _, m = bwb
-    assert m.reduced.model.n_states == 40 and m.reduced.method == "spa"
+    assert m.reduced.model.n_states == 37 and m.reduced.method == "spa"
+    assert np.abs(np.linalg.eigvals(m.reduced.model.A)).max() <= POLE_LIMIT
     assert max(m.rom_error.values()) < 0.02
     keep = ["u", "w", "theta", "q"]
     assert m.reduced.model.states[:4] == tuple(keep)  # flight-mechanics states kept as they are

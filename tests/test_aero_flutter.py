@@ -461,6 +461,7 @@ def test_model_build_searches_the_lag_count_that_passes_its_check(tmp_path, caps
     ({"method": "roger", "n_lag": "auto", "lags": [0.1, 0.4]}, "lags are given, so their count is fixed"),
     ({"method": "roger", "n_lag": 12, "weight_k_floor": 0}, "rfa.weight_k_floor: 0 - "),
     ({"method": "roger", "n_lag": 12, "weight_k_floor": "low"}, "rfa.weight_k_floor: 'low' - "),
+    ({"method": "roger", "n_lag": 12, "weight_min": 2}, "rfa.weight_min: 2 - "),
 ])
 def test_a_bad_lag_count_names_its_yaml_path(tmp_path, capsys, rfa, message):
     import yaml
@@ -521,3 +522,25 @@ def test_hale_minimum_state_fit_holds_with_six_modes():
     v_pk = next(c.speed for c in crossings(lo) if c.kind == "flutter")
     v_ss = next(c.speed for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
     assert abs(v_ss / v_pk - 1.0) < 0.02
+
+
+@pytest.mark.slow(reason="builds mass case 4's 1368-state model twice and its eigenvalues")
+def test_the_check_finds_a_mode_the_fit_destabilises_above_the_gaf_table(bwb_chain, bwb_build):
+    """Roger's fit weighted with no least weight (rfa.weight_min: 0) leaves the largest k, and
+    with them the apparent mass, to a third of the weight they have by default: the highest
+    structural mode of mass case 4 (about 3200 rad/s, far above the table's 63 rad/s) becomes
+    unstable in the full state space. Neither the response nor the flutter check sees such a
+    mode; verify.unstable_above_table does, and the packaged fit (weight_min 0.3) has none."""
+    from dataclasses import replace
+
+    from dzvload.aero import verify
+    from dzvload.aero.pipeline import build_case, select_cases
+    from dzvload.blas import single_thread
+
+    cfg, ac = bwb_chain
+    assert verify.unstable_above_table(ac, bwb_build(4)).size == 0
+    low = replace(ac, config=cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"weight_min": 0.0})}))
+    with single_thread():
+        m = build_case(low, select_cases(cfg, 4)[0])
+    bad = verify.unstable_above_table(low, m)
+    assert bad.size == 1 and 3000.0 < bad[0].imag < 3500.0 and bad[0].real > 10.0

@@ -26,7 +26,7 @@ from dzvload.aero import config as cfgmod
 from dzvload.aero import coupled, rfa
 from dzvload.aero.aircraft import build_aircraft, cut_resultant
 from dzvload.aero.beam import modal_analysis
-from dzvload.aero.pipeline import build_case, select_cases
+from dzvload.aero.pipeline import build_case, fit_weights, select_cases
 from dzvload.aero.strip import generalized_aic
 from dzvload.aero.trim import element_cut_rows, mode_acceleration_rows, trim
 
@@ -109,7 +109,8 @@ def _ma(ac, m, full, w=W, unweighted=False):
     s_hh, s_ma = _slopes(ac, m, s_rows)
     if fit.kind == "roger":     # the chain fits a Roger model's rows with Roger's own operator
         n_cols = fit.a0.shape[1]
-        ma_fit = rfa.roger_fit(m.gaf.k, q_ma, fit.lags[::n_cols], fit.derivative_cols, slope0=s_ma)
+        ma_fit = rfa.roger_fit(m.gaf.k, q_ma, fit.lags[::n_cols], fit.derivative_cols, slope0=s_ma,
+                               weights=fit_weights(ac, m.gaf.k))
     elif unweighted:
         kw = {} if s_ma is None else {"slope0": s_ma}
         ma_fit = rfa.fit_rows(fit, m.gaf.k, q_ma, **kw)

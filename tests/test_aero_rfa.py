@@ -118,5 +118,8 @@ def test_relative_weights_are_one_below_the_floor_and_floor_over_k_above():
     assert np.array_equal(w, [1.0, 1.0, 1.0, 0.5, 0.02])
     from dzvload.aero.rfa import relative_weights
 
+    assert np.array_equal(relative_weights([0.0, 0.01, 0.1, 0.2, 2.5], 0.05, 0.3), [1.0, 1.0, 0.5, 0.3, 0.3])
     with pytest.raises(InputError, match="weight_k_floor"):
         relative_weights([0.0, 0.1], 0.0)
+    with pytest.raises(InputError, match="weight_min"):
+        relative_weights([0.0, 0.1], 0.05, 1.5)

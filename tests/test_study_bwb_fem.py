@@ -64,7 +64,7 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_chain, bwb_build):
     from dzvload.sweep.paths import elastic_modes
 
     mask = elastic_mask(shipped, None)
-    assert mask.sum() == 36 and [shipped.states[i] for i in np.flatnonzero(mask)] == shipped.meta["elastic_states"]
+    assert mask.sum() == 33 and [shipped.states[i] for i in np.flatnonzero(mask)] == shipped.meta["elastic_states"]
     first = elastic_modes(shipped.A, mask)[0]
     ev = np.linalg.eigvals(m.full.A)
     ref = ev[np.argmin(np.abs(ev - first.omega * (-first.zeta + 1j * np.sqrt(1 - first.zeta ** 2))))]

@@ -71,11 +71,18 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     if cfg.method == "roger":
         # one linear least-squares operator, entry by entry: the cut-load rows fitted by it are the
         # resultant of the fitted nodal forces, consistent with the modal rows by construction
-        wts = None if cfg.weight_k_floor is None else rfa.relative_weights(gaf.k, cfg.weight_k_floor)
+        wts = fit_weights(ac, gaf.k)
         return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, weights=wts),
                 rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, weights=wts))
     fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
     return fit, rfa.fit_rows(fit, gaf.k, gaf.q_load, slope0=s_load)
+
+
+def fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
+    """The weights of the reduced frequencies ``ks`` in Roger's fit (``rfa.weight_k_floor``,
+    ``rfa.weight_min``; :func:`.rfa.relative_weights`), None for an unweighted fit."""
+    cfg = ac.config.rfa
+    return None if cfg.weight_k_floor is None else rfa.relative_weights(ks, cfg.weight_k_floor, cfg.weight_min)
 
 
 #: Lag counts an ``rfa.n_lag: auto`` build tries, fewest first: the first whose full state space
@@ -155,12 +162,13 @@ def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult,
 FAST_FACTOR = 5.0
 
 #: A balanced model's poles may be no faster than this [1/s]: a balanced singular perturbation
-#: leaves now and then a real pole of several hundred 1/s, which a 1 ms time step (the shipped
-#: studies', |lambda| dt <= 0.5) cannot take. The nearest order within NEARBY_ORDERS states that
-#: has none is taken, else the fast poles are residualised (DC exact; :func:`.reduce.reduce_keep`).
-#: The build's check against the GAFs certifies the result.
-POLE_LIMIT = 500.0
-NEARBY_ORDERS = 3
+#: leaves real poles of several hundred 1/s, which a 1 ms time step (the shipped studies',
+#: |lambda| dt <= 0.5) cannot take once the SAS loop has moved them (on the packaged aircraft by
+#: up to a fifth: 467 -> 546 1/s). The nearest order within NEARBY_ORDERS states that has none
+#: is taken, else the fast poles are residualised (DC exact; :func:`.reduce.reduce_keep`). The
+#: build's check against the GAFs certifies the result.
+POLE_LIMIT = 400.0
+NEARBY_ORDERS = 4
 
 
 def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, method: str = "spa",

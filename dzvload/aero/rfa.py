@@ -101,18 +101,22 @@ def default_lags(k_max: float, n_lag: int) -> np.ndarray:
     return 1.7 * k_max * (j / (n_lag + 1.0)) ** 2
 
 
-def relative_weights(ks, k_floor: float) -> np.ndarray:
-    """Least-squares weights ``min(1, k_floor / k)`` of the reduced frequencies ``ks``.
+def relative_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
+    """Least-squares weights ``clip(k_floor / k, w_min, 1)`` of the reduced frequencies ``ks``.
 
     Unsteady GAFs grow with k (the apparent mass like k^2), so an unweighted fit spends
     its accuracy on the largest k and leaves the low ones, where the flight mechanics
-    live, to a fraction of a per cent of the largest entries. These weights fit every k
-    above ``k_floor`` to about the same relative accuracy and weigh the k below it alike.
+    live, to a fraction of a per cent of the largest entries. These weights fit the k
+    above ``k_floor`` to about the same relative accuracy, weigh the k below it alike,
+    and give no k less than ``w_min``: the largest k hold the fit's high-frequency limit
+    (the apparent mass), which structural modes far above the tabulated range feel.
     """
     ks = np.asarray(ks, float)
     if not k_floor > 0:
         raise InputError("rfa.weight_k_floor", k_floor, "must be > 0")
-    return np.minimum(1.0, k_floor / np.maximum(ks, 1e-300))
+    if not 0.0 <= w_min <= 1.0:
+        raise InputError("rfa.weight_min", w_min, "from 0 to 1")
+    return np.clip(k_floor / np.maximum(ks, 1e-300), w_min, 1.0)
 
 
 # ----------------------------------------------------------------------------- helpers

@@ -188,6 +188,17 @@ def flutter_comparison(ac, m, speeds=None, n_elastic: int = N_ELASTIC,
                              np.array(sorted(rest, key=lambda z: -z.real)), gaf.k_max)
 
 
+def unstable_above_table(ac, m) -> np.ndarray:
+    """The full state space's unstable poles oscillating faster than the GAF table reaches
+    (``omega > k_max V / b_ref``), upper half plane, fastest-growing first: neither the
+    response nor the flutter check sees them, and no tabulated GAF backs them (the fit's
+    extrapolation)."""
+    lam = np.linalg.eigvals(m.full.A)
+    w_table = float(m.gaf.k.max()) * ac.flight.speed / ac.b_ref
+    bad = lam[(lam.real > 1e-9 * np.maximum(np.abs(lam), 1.0)) & (lam.imag > w_table)]
+    return bad[np.argsort(-bad.real)]
+
+
 #: Outputs whose response the build compares with the GAFs' (the eta_z law and the wing-root loads).
 RESPONSE_OUTPUTS = ("eta_z_law", "Fx", "Fy", "Fz", "Mx", "My", "Mz")
 #: Frequency band [rad/s] and count of the comparison (log spaced).

@@ -217,6 +217,12 @@ def build_check(ac, m) -> dict:
         more = len(fc.pk.unconverged) - 3
         problems.append(f"the p-k iteration did not settle for {where}" + (f" and {more} more" if more > 0 else "")
                         + ": the flutter check is incomplete there")
+    fast = verify.unstable_above_table(ac, m)
+    if fast.size:
+        out["unstable_above_table_rad_s"] = [round(float(abs(z.imag)), 3) for z in fast]
+        problems.append(f"it has an unstable mode at {abs(fast[0].imag):.4g} rad/s (real part {fast[0].real:.3g} 1/s), "
+                        f"above the GAF table's {m.gaf.k.max() * ac.flight.speed / ac.b_ref:.4g} rad/s: the fit's "
+                        "extrapolation destabilises it")
     err = fc.flutter_error
     if err is not None and err > verify.FLUTTER_TOLERANCE:
         what = "flutters in the range only by one method" if not math.isfinite(err) else f"flutters {err:.1%} off"
