@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 import yaml
 
+from dzvload.aero.pipeline import NEARBY_ORDERS
 from dzvload.cli import main
 
 CONTROLLERS = [
@@ -346,7 +347,9 @@ def test_the_shipped_envelope_plants_fly_where_their_points_say():
             else:
                 assert meta["dynamic_pressure_pa"] == pytest.approx(fp.dynamic_pressure, rel=1e-12)
             assert set(meta["sas_gains"]) >= {"k_alpha", "k_q"}
-            assert meta["reduced"] and plant.A.shape[0] <= 60
+            # --reduce 60, or the nearest order whose SAS loop has no pole faster than POLE_LIMIT
+            assert meta["reduced"] and abs(plant.A.shape[0] - 60) <= NEARBY_ORDERS
+            assert meta["build_check"]["passed"], (fp.name, n, meta["build_check"]["problems"])
             if fp.name == "design":   # the study plants' point, reduced to 40 states: both exact at DC (SPA),
                 own = read_npz(root / f"bwb_mc{n}.npz")       # to the balanced reductions' rounding
                 dc = lambda p: p.D - p.C @ np.linalg.solve(p.A, p.B)  # noqa: E731

@@ -133,7 +133,8 @@ def build_cmd(
     mass_case: Optional[int] = _CASE,
     reduce: Optional[int] = typer.Option(None, "--reduce", metavar="N", help="Total states of the reduced model "
                                          "(the flight-mechanics states, and a minimum-state fit's lag states, are "
-                                         "kept as they are)."),
+                                         "kept as they are); spa takes the nearest order within four whose model "
+                                         "has no pole faster than 400 1/s."),
     method: str = typer.Option("spa", "--method", metavar="METHOD", help="Reduction: spa (the elastic modes above "
                                "150 rad/s residualised, then balanced singular perturbation of the other states, "
                                "exact at DC; default), modal (keep the lowest elastic modes and every lag state, "

@@ -5,10 +5,10 @@
 #   dzvload run studies/bwb_fem_pushpull.yaml      -> results/bwb_fem_pushpull/
 #
 # aircraft: {builtin: bwb_fem} reads the shipped plants dzvload/data/aircraft/bwb_fem/bwb_mc1..7.npz,
-# 39-41 states each (u, w, theta, q and balanced states: the elastic modes above 150 rad/s
+# 37-40 states each (u, w, theta, q and balanced states: the elastic modes above 150 rad/s
 # residualised, then a balanced singular perturbation of the other modes and the 1176 aerodynamic
-# lag states of Roger's fit, exact at DC; the order nearest 40 without a pole faster than 500 1/s;
-# the response of each plant within 2.4-2.8 % of the one solved from its GAFs, docs/validation.md),
+# lag states of Roger's fit, exact at DC; the order nearest 40 without a pole faster than 400 1/s;
+# the response of each plant within 2.5-2.9 % of the one solved from its GAFs, docs/validation.md),
 # written by
 #
 #   dzvload model build --reduce 40 --sas --out dzvload/data/aircraft/bwb_fem/bwb.npz
@@ -17,16 +17,16 @@
 # compares). The SAS gains and the static
 # 1 g loads of each mass case come from the file's meta (a mass case given here with sas: or
 # static_loads: overrides them). Gains: dzvload.models.laws.design_sas_gains_full (the plants are
-# open-loop unstable in pitch, a real pole at +0.99..+1.44 1/s; the residualised short-period
+# open-loop unstable in pitch, a real pole at +0.98..+1.44 1/s; the residualised short-period
 # design does not stabilise them): the smallest (k_alpha, k_q) for which every loop with gain
 # x0.5, x1, x2 (6 dB gain margin each way) and an ideal or 0.05 s actuator is stable and its
 # flight-band poles, the first wing mode included, decay at >= 0.25 1/s. The lower gain margin
 # (-6.02 dB) binds at the light mass cases, where alpha feedback alone meets the decay; with fuel
 # the first wing mode comes down towards the short period (7 rad/s closed loop) and pitch
-# damping k_q enters (0.27 s at MC6, 0.74 s at MC7). Loads: the flexible 1 g trim (force
+# damping k_q enters (0.24 s at MC6, 0.74 s at MC7). Loads: the flexible 1 g trim (force
 # summation, section 3.1).
 # Same controllers, actuator, manoeuvre and metrics as nacre_bwb_pushpull.yaml; time step 1 ms
-# (this loop's fastest pole, 309-466 1/s, needs |lambda| dt <= 0.5: the surrogate study's 5 ms is too long).
+# (this loop's fastest pole, 271-388 1/s, needs |lambda| dt <= 0.5: the surrogate study's 5 ms is too long).
 # Units: SI, except fields ending in _deg / _deg_s. omega is always rad/s.
 
 name: bwb_fem_pushpull
