@@ -57,11 +57,6 @@ def main() -> None:
         cold, rep = _build(CONFIG, tmp / "out" / "bwb.npz", cache, args.workers)
         built = sorted((tmp / "out").glob("bwb_mc*.npz"))
         same = [p.name for p in built if (SHIPPED / p.name).is_file() and (SHIPPED / p.name).read_bytes() == p.read_bytes()]
-        if args.ship:
-            for p in SHIPPED.glob("bwb_mc*.npz"):
-                p.unlink()
-            for p in built:
-                shutil.copyfile(p, SHIPPED / p.name)
         warm, _ = _build(CONFIG, tmp / "out2" / "bwb.npz", cache, args.workers)
         raw = yaml.safe_load(CONFIG.read_text())
         changed = raw["flight_points"][-1]["name"]
@@ -69,6 +64,11 @@ def main() -> None:
         cfg2 = tmp / "changed.yaml"
         cfg2.write_text(yaml.safe_dump(raw))
         one, _ = _build(cfg2, tmp / "out3" / "bwb.npz", cache, args.workers)
+        if args.ship:   # last: the cache's key holds dzvload's files, the shipped plants among them
+            for p in SHIPPED.glob("bwb_mc*.npz"):
+                p.unlink()
+            for p in built:
+                shutil.copyfile(p, SHIPPED / p.name)
     rows = rep["cases"]
     per = [r["build_time_s"] + r.get("check_time_s", 0.0) for r in rows]
     points = sorted({r["flight_point"] for r in rows})
