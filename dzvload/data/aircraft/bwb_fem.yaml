@@ -7,11 +7,11 @@ description: >
   Blended wing body of the NACRE/ACFA class (80 m span, 1520 m^2): centre body with spine,
   swept outer wings, engines on the aft centre body. Most of the fuel is in the centre body
   (50 t of 64 t per side), as in BWB designs whose thick centre section holds the tanks; 14 t
-  is in the outer-wing box. The outer wing carries 18.54 kg/m^2 of non-structural mass
-  (leading- and trailing-edge devices, secondary structure, systems: mass 1196.60 / 224.15 kg/m,
-  i_torsion 2.467e4 / 339 kg m at root / tip, on 900 / 150 kg/m of box structure). Tuned
+  is in the outer-wing box. The outer wing carries 19.41 kg/m^2 of non-structural mass
+  (leading- and trailing-edge devices, secondary structure, systems: mass 1210.54 / 227.63 kg/m,
+  i_torsion 2.496e4 / 345 kg m at root / tip, on 900 / 150 kg/m of box structure). Tuned
   inputs (benchmarks/tune_bwb_fem.py, on the shipped 40-state plant of the Roger fit): the
-  non-structural mass and the outer wing's out-of-plane bending stiffness (about 5 % below the
+  non-structural mass and the outer wing's out-of-plane bending stiffness (about 3 % below the
   initial estimate) place mass case 4's eta_z-law peaks,
   with the SAS in the loop (the paper's "original aircraft"), at 5.94 and 12.58 rad/s; the first
   peak follows the wing's mass, the second its stiffness. The centre-body box's EI_out (x1.54 of

@@ -12,7 +12,8 @@
 #   dzvload model build --flight-point all --reduce 60 --sas --workers 2 \
 #       --out dzvload/data/aircraft/bwb_fem/envelope/bwb.npz
 #
-# (about 15 minutes on two cores). 60 states, not the 40 of bwb_fem_pushpull.yaml's plants: away from the
+# (about 24 minutes on two cores). 60 states (59-62: the nearest order without a loop pole faster than
+# 400 1/s), not the 40 of bwb_fem_pushpull.yaml's plants: away from the
 # design point a 40-state reduction loses up to 17 % of the My response (mass case 4 at M078_h11000), 60
 # states keep each plant within its full state space's fit error. The results directory is laid out as
 # bwb_fem_pushpull.yaml's, for the design point (the reference point, the first flight point), plus
