@@ -65,7 +65,7 @@ def test_eta_z_peaks_of_mass_case_4(bwb):
     """Fig. 7: MC4's elevator -> eta_z-law response of the SAS aircraft (the paper's "original
     aircraft", section 5) peaks at 5.94 and 12.58 rad/s (first and second wing bending; the outer
     wing's mass and stiffness are tuned for it on the shipped plant, benchmarks/tune_bwb_fem.py).
-    Full 1172-state model; without the SAS the first peak lies 2 % higher."""
+    Full 1368-state model; without the SAS the first peak lies 2 % higher."""
     _, m = bwb
     pk = eta_z_peaks(_sas_loop_mc4(m))
     assert _window_peak(pk, 3.0, 9.0)[0] == pytest.approx(5.94, rel=5e-3)

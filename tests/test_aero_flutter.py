@@ -369,8 +369,8 @@ def test_model_flutter_rejects_a_bad_speed_range(capsys, speeds):
 # ------------------------------------------------------------------ the build's check against its own GAFs
 def test_exact_response_is_the_state_space_when_given_the_fit_as_gafs(bwb_chain, bwb_build, monkeypatch):
     """The harmonic solution of verify.exact_response, fed the rational fit in place of the GAFs,
-    is the state space's frequency response (to 1e-7 of each output's peak; 1.4e-8 measured, the
-    rounding of the 1172-state model's Schur solve): the comparison measures the fit and nothing else."""
+    is the state space's frequency response (to 1e-7 of each output's peak: the rounding of the
+    1368-state model's Schur solve): the comparison measures the fit and nothing else."""
     from dzvload.aero import gafs, verify
 
     ac, m = bwb_chain[1], bwb_build(4)

@@ -71,6 +71,7 @@ def test_info_describes_a_plant_file_and_a_chain_config(tmp_path, capsys):
     assert s["sas_stable"] is True and s["static_loads"]["Mx"] == pytest.approx(case.static_loads["Mx"], rel=1e-5)
     assert s["open_loop_stable"] == bool(np.max(ev.real) < 0)
     code, out, _ = run(["model", "info", "--config", "configs/aircraft/bwb_fem.yaml", "--mass-case", "4"], capsys)
-    assert code == 0 and "1172 states" in out and "eta_z law peaks" in out
+    # 96 modes (2 rigid, 94 elastic) and their rates, and 12 lag states for each of the 98 GAF columns
+    assert code == 0 and f"{2 * 96 + 12 * 98} states" in out and "eta_z law peaks" in out
     code, _, err = run(["model", "info", "--plant", str(tmp_path / "mc4.npz"), "--config", "x.yaml"], capsys)
     assert code == 2 and err.strip().startswith("error: --config: one of --aircraft, --plant, --config")

@@ -46,12 +46,26 @@ def test_shipped_mass_case_4_is_the_chain_rebuilt(bwb_chain, bwb_build):
     g_old = _freqresp(shipped.A, shipped.B, shipped.C, shipped.D, w)
     err = np.max(np.abs(g_new - g_old), axis=0) / np.max(np.abs(g_old), axis=0)
     assert np.max(err) < 1e-6, dict(zip(red.outputs, err))
-    # and byte for byte: the file the documented command writes (plant, SAS gains, 1 g loads)
+    # and what the documented command writes beside the plant (SAS gains, 1 g loads, its check):
+    # the same to 1e-5 (the check's figures, rounded to 1e-6, to 2e-6). Not byte for byte: the
+    # SAS design's decay rate, and with it the balanced realisation, was seen to differ in its
+    # seventh digit from one machine to another; on one machine a plant is the same bytes
+    # however it is built (tests/test_aero_reduce.py)
     from dzvload.commands.aero import _plant, build_check
-    from dzvload.models.io import npz_bytes
 
     check = build_check(bwb_chain[1], m)
-    assert npz_bytes(_plant(bwb_chain[1], m, True, True, check)) == (SHIPPED / "bwb_mc4.npz").read_bytes()
+    written = _plant(bwb_chain[1], m, True, True, check)
+
+    def leaves(d, path=()):
+        for k, v in d.items():
+            yield from leaves(v, path + (k,)) if isinstance(v, dict) else [(path + (k,), v)]
+
+    got, want = dict(leaves(written.meta)), dict(leaves(shipped.meta))
+    assert got.keys() == want.keys()
+    for key, v in want.items():
+        if key != ("source",):
+            numeric = isinstance(v, float) or (isinstance(v, list) and v and all(isinstance(x, float) for x in v))
+            assert got[key] == (pytest.approx(v, rel=1e-5, abs=2e-6) if numeric else v), key
     assert shipped.meta["build_check"]["passed"] and not check["problems"]
     for k, v in zip(LOAD_NAMES, m.trim.loads_force_summation):
         assert shipped.meta["static_loads"][k] == pytest.approx(float(v), rel=1e-4, abs=1e-2)
