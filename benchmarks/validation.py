@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REDUCE_STATES = 40
 sys.path.insert(0, str(ROOT / "tests"))   # the Goland wing's beam model lives beside the tests
 
+import plate2dof  # noqa: E402
 from goland import dlm_gafs, goland_wing, strip_gafs  # noqa: E402
 from hale import PUBLISHED as HALE_PUBLISHED  # noqa: E402
 from hale import RHO as HALE_RHO  # noqa: E402
@@ -82,14 +83,17 @@ def swept_nastran_rows(name: str, source: str, published):
 FITS = (("roger", 4), ("minimum-state", 6), ("minimum-state", 2))
 
 
-def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds, fits=FITS):
+def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds, fits=FITS, with_k_method=True):
     """One table row per solution: speed, frequency and the error against the published point."""
     gaf = TabulatedGaf(ks, q)
-    kk = np.geomspace(float(ks.max()), max(float(ks[ks > 0].min()), 0.05), 400)
-    kpt = first_crossing(*k_method(m, k, gaf, kk, rho, b), kk)
+    rows = []
+    if with_k_method:
+        kk = np.geomspace(float(ks.max()), max(float(ks[ks > 0].min()), 0.05), 400)
+        kpt = first_crossing(*k_method(m, k, gaf, kk, rho, b), kk)
+        rows.append((f"{name}: k-method on the GAFs", kpt.speed, kpt.omega))
     lo = pk_method(m, np.zeros_like(m), k, gaf, speeds, rho, b)
     pk = next(c for c in crossings(lo) if c.kind == "flutter")
-    rows = [(f"{name}: k-method on the GAFs", kpt.speed, kpt.omega), (f"{name}: p-k on the GAFs", pk.speed, pk.omega)]
+    rows.append((f"{name}: p-k on the GAFs", pk.speed, pk.omega))
     n = m.shape[0]
     qc = np.concatenate([q, np.zeros((len(ks), n, 1))], axis=2)
     dc = np.r_[np.ones(n, bool), False]
@@ -167,6 +171,16 @@ def main() -> None:
     table += swept_nastran_rows(swept, swept_ref, nastran_crossing())
     table += flutter_row(swept, swept_ref, nastran_crossing(), *swept_gafs(), SWEPT_RHO, speeds,
                          fits=(("roger", 4), ("roger", 6), ("minimum-state", 6)))
+    plate = plate2dof.plate()
+    plate_rho, plate_v, plate_w = plate2dof.nastran_crossing()
+    plate_ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
+    table += flutter_row("Rigid plate on pitch and plunge springs, doublet lattice 5 x 20, Mach 0.5",
+                         f"pyNastran's 2_mode_flutter deck, MSC Nastran 2005 PKNL: {plate_v:.1f} m/s, {plate_w:.1f} rad/s "
+                         f"at {plate_rho:.3f} kg/m^3", (plate_v, plate_w),
+                         plate.phi.T @ plate.mass @ plate.phi, plate.phi.T @ plate.stiffness @ plate.phi, plate_ks,
+                         plate2dof.plate_dlm_gafs(plate, plate_ks), plate.b, plate_rho, np.linspace(20.0, 250.0, 231),
+                         fits=(("roger", 4), ("roger", 6), ("minimum-state", 4), ("minimum-state", 2)),
+                         with_k_method=False)
     ac, bwb = bwb_rows(reduce_states=REDUCE_STATES)
     _, ms = bwb_rows({"method": "minimum_state", "n_lag": 8})
     lines = [
@@ -201,6 +215,19 @@ def main() -> None:
         "bar. The first two rows repeat exactly that (dzvload's doublet lattice, `panelaero`); the",
         "others use GAFs computed at each of 41 reduced frequencies.",
         "",
+        "A rigid flat plate (chord 1 m, span 10 m, 280 kg, lumped at the grids of its 3 x 28 shell",
+        "elements) on a plunge and a pitch spring of 1e5 N/m and 1e5 N m/rad at the leading edge's",
+        "root, one isolated doublet-lattice panel of 5 chordwise x 20 spanwise boxes, Mach 0.5: the",
+        "deck `models/aero/2_mode_flutter/0012_flutter.bdf` and MSC Nastran 2005r2's output",
+        "`0012_flutter.f06` in the BSD-3-licensed pyNastran repository (the model in",
+        "`tests/plate2dof.py`). Its two modes equal Nastran's to 1e-6 (16.758 and 66.779 rad/s).",
+        "Nastran's PKNL solution follows a Mach 0.5 line through 98 (density, speed) pairs; the",
+        "reference is the zero of its printed damping, interpolated between its rows (0.404 and",
+        "0.422 kg/m^3), and dzvload solves the p-k method at that density over speed. The flutter",
+        "couples the two modes, which the k-method's V-g curve meets where its speed turns back",
+        "(146.5 m/s at k = 0.129, 146.1 m/s at 0.122): it has no crossing with increasing speed",
+        "there, so it has no row.",
+        "",
         "| solution | reference | speed [m/s] | frequency [rad/s] | speed error | frequency error |",
         "|---|---|---|---|---|---|",
     ]
@@ -224,6 +251,14 @@ def main() -> None:
         "Streamwise arms, the strip model's convention and dzvload's default, put it 2.7 % lower:",
         "on a swept axis the normal arm's streamwise slope also carries the twist gradient. GAFs",
         "computed at every reduced frequency instead of Nastran's three move it up by 0.8 %.",
+        "",
+        "On the plate, dzvload flutters 1.9 % below Nastran's speed at 5.7 % lower frequency. At",
+        "Nastran's first point (0.0179 kg/m^3, 152.4 m/s) both frequencies agree within 0.12 % and the",
+        "plunge mode's decay rate within 0.7 %, but the pitch mode decays 20 % faster than Nastran's",
+        "(`tests/test_aero_flutter.py`): the doublet lattice's damping in pitch about the leading",
+        "edge differs. dzvload's is 1.08 times Theodorsen's incompressible two-dimensional value at",
+        "that k (1.03 times at Mach 0); moving the boxes' displacement or force points within a box",
+        "does not explain the difference. The cause is not found.",
         "",
         "Not yet here: the BAH wing (its structural data, the GENEL flexibility matrix of the",
         "Nastran Aeroelastic User's Guide example HA145B, is in no public repository this project",

@@ -4,13 +4,15 @@ Independent references: the closed-form roots of a one-mode system whose aerodyn
 exactly linear in ``p`` (the p-k equation is then the true equation of motion), the Goland
 wing's published flutter point, and the k-method on the same GAFs (exact at zero damping);
 the HALE wing's published point; MSC Nastran's printed KE solution of its swept-wing test
-problem PT145 (tests/swept15.py).
+problem PT145 (tests/swept15.py); its PKNL solution of a rigid plate on pitch and plunge
+springs (tests/plate2dof.py).
 """
 
 import json
 import math
 
 import numpy as np
+import plate2dof
 import pytest
 from goland import goland_wing, strip_gafs
 from hale import hale_strip_gafs, hale_wing
@@ -268,6 +270,55 @@ def test_swept_wing_pk_and_roger_state_space_flutter(swept):
 
     def a_of(v):
         return coupled.modal_state_space(np.diag(m), np.zeros(n), np.diag(k), fit, 0.5 * S.RHO * v * v, v, g.b)[0]
+
+    ss = next(c for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
+    assert ss.speed == pytest.approx(fl.speed, rel=5e-3)
+
+
+# ------------------------------------------------------------------ a rigid plate on pitch and plunge springs (Nastran PKNL)
+@pytest.fixture(scope="module")
+def plate():
+    p = plate2dof.plate()
+    ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
+    m, k = p.phi.T @ p.mass @ p.phi, p.phi.T @ p.stiffness @ p.phi
+    return p, m, k, ks, plate2dof.plate_dlm_gafs(p, ks)
+
+
+def test_plate_modes_are_nastrans():
+    p = plate2dof.plate()
+    m, k = p.phi.T @ p.mass @ p.phi, p.phi.T @ p.stiffness @ p.phi
+    np.testing.assert_allclose(np.sqrt(np.diag(k) / np.diag(m)), plate2dof.NASTRAN_MODES_RAD_S, rtol=1e-6)
+
+
+def test_plate_roots_at_low_density_against_nastrans_pknl(plate):
+    """Nastran's first PKNL point (0.0179 kg/m^3, 152.4 m/s): both frequencies within 0.2 % and
+    the plunge mode's decay rate within 2 %; the pitch mode decays 20 % faster than Nastran's
+    (measured +20.1 %: the doublet lattice's pitch damping about the leading edge; cause not
+    found), held under 25 % so that a change shows."""
+    p, m, k, ks, q = plate
+    lo = pk_method(m, np.zeros_like(m), k, TabulatedGaf(ks, q), np.linspace(20.0, 152.383, 60), 0.0179037, p.b)
+    plunge, pitch = sorted(lo.roots[-1], key=lambda s: s.imag)
+    assert plunge.imag == pytest.approx(17.1977, rel=2e-3) and pitch.imag == pytest.approx(66.0547, rel=2e-3)
+    assert plunge.real == pytest.approx(-9.88553e-2, rel=0.02)
+    assert 1.1 < pitch.real / -1.71903e-1 < 1.25
+
+
+def test_plate_pk_and_roger_state_space_flutter_against_nastrans_pknl(plate):
+    """At Nastran's flutter density (0.407 kg/m^3 on its Mach 0.5 line): the p-k flutter speed
+    within 2.5 % of Nastran's 149.3 m/s and the frequency within 7 % of its 39.1 rad/s (measured
+    -1.9 % and -5.7 %); a 6-lag Roger state space within 0.5 % of the p-k speed."""
+    p, m, k, ks, q = plate
+    rho, v_ref, w_ref = plate2dof.nastran_crossing()
+    speeds = np.linspace(20.0, 250.0, 231)
+    lo = pk_method(m, np.zeros_like(m), k, TabulatedGaf(ks, q), speeds, rho, p.b)
+    fl = next(c for c in crossings(lo) if c.kind == "flutter")
+    assert fl.speed == pytest.approx(v_ref, rel=0.025) and fl.omega == pytest.approx(w_ref, rel=0.07)
+    n = m.shape[0]
+    qc = np.concatenate([q, np.zeros((len(ks), n, 1))], axis=2)
+    fit = rfa.roger_fit(ks, qc, rfa.default_lags(float(ks.max()), 6), np.r_[np.ones(n, bool), False])
+
+    def a_of(v):
+        return coupled.modal_state_space(np.diag(m), np.zeros(n), np.diag(k), fit, 0.5 * rho * v * v, v, p.b)[0]
 
     ss = next(c for c in crossings(state_space_loci(a_of, speeds, lo)) if c.kind == "flutter")
     assert ss.speed == pytest.approx(fl.speed, rel=5e-3)
