@@ -21,8 +21,9 @@ window ([3, 9] and [9, 18] rad/s, the highest local maximum inside). Newton on (
 finite-difference Jacobian, steps limited. At the end the open-loop peaks, the aeroelastic poles and
 the closed loop's dominant peaks are printed. Exit code 1 when it does not converge.
 
-Usage: python benchmarks/tune_bwb_fem.py [--case 4] [--tol 1e-3]
-Prints the station values to copy into bwb_fem.yaml.
+Usage: python benchmarks/tune_bwb_fem.py [--config FILE] [--case 4] [--tol 1e-3]
+Prints the station values to copy into bwb_fem.yaml (or the FILE given, a variant of it: another
+aerodynamic method, say).
 """
 
 from __future__ import annotations
@@ -84,11 +85,12 @@ def tracked(an: dict) -> np.ndarray:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=None, help="aircraft YAML (default: the packaged bwb_fem.yaml)")
     ap.add_argument("--case", type=int, default=4)
     ap.add_argument("--tol", type=float, default=1e-3, help="relative tolerance on both peaks (the SAS redesign "
                     "of every evaluation makes the peaks move by ~1e-3 from step to step below that)")
     args = ap.parse_args(argv)
-    raw = yaml.safe_load(open(config.default_config_path()))
+    raw = yaml.safe_load(open(args.config or config.default_config_path()))
     wing = next(c for c in raw["components"] if c["name"] == "wing")
     x = np.array([(float(wing["stations"][0]["mass"]) - BOX[0][0]) / BOX[0][1], 0.0])   # nsm, log EI scale
     steps = np.array([1.0, 0.01])

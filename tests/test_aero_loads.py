@@ -26,7 +26,7 @@ from dzvload.aero import config as cfgmod
 from dzvload.aero import coupled, rfa
 from dzvload.aero.aircraft import build_aircraft, cut_resultant
 from dzvload.aero.beam import modal_analysis
-from dzvload.aero.pipeline import build_case, fit_weights, select_cases
+from dzvload.aero.pipeline import build_case, fit_weights, select_cases, translation_fit_weights
 from dzvload.aero.strip import generalized_aic
 from dzvload.aero.trim import element_cut_rows, mode_acceleration_rows, trim
 
@@ -110,7 +110,7 @@ def _ma(ac, m, full, w=W, unweighted=False):
     if fit.kind == "roger":     # the chain fits a Roger model's rows with Roger's own operator
         n_cols = fit.a0.shape[1]
         ma_fit = rfa.roger_fit(m.gaf.k, q_ma, fit.lags[::n_cols], fit.derivative_cols, slope0=s_ma,
-                               weights=fit_weights(ac, m.gaf.k))
+                               weights=fit_weights(ac, m.gaf.k), slope_weights=translation_fit_weights(ac, m.gaf.k))
     elif unweighted:
         kw = {} if s_ma is None else {"slope0": s_ma}
         ma_fit = rfa.fit_rows(fit, m.gaf.k, q_ma, **kw)
@@ -263,7 +263,7 @@ def _synthetic(seed):
     return ks, q, lags, dc, rng
 
 
-@pytest.mark.parametrize("weighted", [False, True])
+@pytest.mark.parametrize("weighted", [False, True, "translations"])
 def test_roger_fit_is_linear_in_the_data(weighted):
     """Roger's fit is one linear least-squares operator applied entry by entry, its k = 0 value and
     quasi-steady slopes included, with or without the weights of the reduced frequencies (the
@@ -275,8 +275,9 @@ def test_roger_fit_is_linear_in_the_data(weighted):
     slope = rng.normal(size=q.shape[1:])
     slope[:, ~dc] = np.nan
     w = rfa.relative_weights(ks, 0.05) if weighted else None
-    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope, weights=w)
-    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope, weights=w)
+    sw = rfa.translation_weights(ks, 0.05) if weighted == "translations" else None
+    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope, weights=w, slope_weights=sw)
+    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope, weights=w, slope_weights=sw)
     scale = np.max(np.abs(fit.evaluate(ks)))
     assert np.allclose(rows.evaluate(ks), np.einsum("lr,krc->klc", t, fit.evaluate(ks)), rtol=0, atol=1e-9 * scale)
     assert np.allclose(rows.d, t @ fit.d, rtol=0, atol=1e-9 * np.max(np.abs(fit.d)))

@@ -123,3 +123,43 @@ def test_relative_weights_are_one_below_the_floor_and_floor_over_k_above():
         relative_weights([0.0, 0.1], 0.0)
     with pytest.raises(InputError, match="weight_min"):
         relative_weights([0.0, 0.1], 0.05, 1.5)
+
+
+def test_translation_weights_add_floor_over_k_above_the_floor():
+    from dzvload.aero.rfa import translation_weights
+
+    assert np.allclose(translation_weights([0.0, 0.01, 0.05, 0.1, 0.2, 2.5], 0.05, 0.3),
+                       [1.0, 1.0, 1.0, 0.25, 0.075, 0.006])
+
+
+def test_translation_weights_fit_a_translation_column_relative_to_its_size_at_small_k():
+    """A translation column ``Q = ik S(k)``, its quasi-steady slope fixed, with Theodorsen's
+    lift of a plunge velocity in ``S`` and a high-k part no 12 lags represent: weighed like
+    the other columns the fit leaves 5 % of ``S`` at the tabulated k of 0.01-0.05 (the flight
+    mechanics) to fit the largest k; with the translation weights it is within 1 % there
+    (measured 5.3 % and 0.7 %), for a larger error at the largest k (1.7 % and 3.9 %)."""
+    import scipy.special as sp
+
+    from dzvload.aero.rfa import relative_weights, translation_weights
+
+    def s_of(k):
+        k = np.asarray(k, float)
+        c = np.ones(k.shape, complex)
+        kk = k[k > 0]
+        h1, h0 = sp.hankel2(1, kk), sp.hankel2(0, kk)
+        c[k > 0] = h1 / (h1 + 1j * h0)
+        return -2 * np.pi * c + 2.0 * (1j * k) ** 2 * np.exp(-k)
+
+    ks = np.r_[0.0, 0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5]
+    q = (1j * ks * s_of(ks))[:, None, None]
+    low, high = ks[1:4], ks[-3:]
+    got = []
+    for sw in (None, translation_weights(ks, 0.05, 0.3)):
+        fit = roger_fit(ks, q, default_lags(2.5, 12), np.array([True]), slope0=np.array([[-2 * np.pi]]),
+                        weights=relative_weights(ks, 0.05, 0.3), slope_weights=sw)
+        s_fit = fit.evaluate(low)[:, 0, 0] / (1j * low)
+        got.append((np.max(np.abs(s_fit - s_of(low)) / np.abs(s_of(low))),
+                    np.max(np.abs(fit.evaluate(high)[:, 0, 0] - q[-3:, 0, 0]) / np.abs(q[-3:, 0, 0]))))
+    (plain_low, plain_high), (w_low, w_high) = got
+    assert plain_low > 0.04 and w_low < 0.01
+    assert w_high > plain_high

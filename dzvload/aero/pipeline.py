@@ -71,9 +71,9 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     if cfg.method == "roger":
         # one linear least-squares operator, entry by entry: the cut-load rows fitted by it are the
         # resultant of the fitted nodal forces, consistent with the modal rows by construction
-        wts = fit_weights(ac, gaf.k)
-        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, weights=wts),
-                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, weights=wts))
+        wts, swts = fit_weights(ac, gaf.k), translation_fit_weights(ac, gaf.k)
+        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, weights=wts, slope_weights=swts),
+                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, weights=wts, slope_weights=swts))
     fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
     return fit, rfa.fit_rows(fit, gaf.k, gaf.q_load, slope0=s_load)
 
@@ -83,6 +83,13 @@ def fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
     ``rfa.weight_min``; :func:`.rfa.relative_weights`), None for an unweighted fit."""
     cfg = ac.config.rfa
     return None if cfg.weight_k_floor is None else rfa.relative_weights(ks, cfg.weight_k_floor, cfg.weight_min)
+
+
+def translation_fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
+    """The weights of the rigid translation columns (Tx, Tz: their slopes fixed) in Roger's fit
+    (:func:`.rfa.translation_weights`), None for an unweighted fit."""
+    cfg = ac.config.rfa
+    return None if cfg.weight_k_floor is None else rfa.translation_weights(ks, cfg.weight_k_floor, cfg.weight_min)
 
 
 #: Lag counts an ``rfa.n_lag: auto`` build tries, fewest first: the first whose full state space

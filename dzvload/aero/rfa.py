@@ -119,6 +119,23 @@ def relative_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
     return np.clip(k_floor / np.maximum(ks, 1e-300), w_min, 1.0)
 
 
+def translation_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
+    """Weights of the rigid translation columns (Tx, Tz) in Roger's fit: :func:`relative_weights`
+    times ``min(1, k_floor / k)``.
+
+    A translation acts through its velocity only, so its GAF column is ``ik S(k)``
+    (:func:`dzvload.aero.gafs.quasi_steady_slopes`) and its entries vanish like k: weighed
+    like the other columns, the small k, where ``S`` holds the flight-mechanics derivatives
+    (the angle-of-attack lift and moment of a plunge velocity), are fitted to a fraction of
+    their size. The further factor fits ``S(k)`` to about the same relative accuracy at
+    every k below ``k_floor``. A near-neutral aircraft's low-frequency response (the
+    doublet lattice's, with its centre of gravity near the neutral point) turns a fraction
+    of a per cent of error there into tens of per cent of its loads.
+    """
+    ks = np.asarray(ks, float)
+    return relative_weights(ks, k_floor, w_min) * np.minimum(1.0, k_floor / np.maximum(ks, 1e-300))
+
+
 # ----------------------------------------------------------------------------- helpers
 def _stack(z: np.ndarray) -> np.ndarray:
     """Complex (n_k, ...) -> real (2 n_k, ...): real parts then imaginary parts."""
@@ -145,9 +162,11 @@ class _Problem:
     :func:`minimum_state_fit`), ``"c"`` columns without ``A1, A2``.
     """
 
-    def __init__(self, ks, q, lags, derivative_cols, slope0=None, weights=None):
+    def __init__(self, ks, q, lags, derivative_cols, slope0=None, weights=None, slope_weights=None):
         self.ks, self.q, self.fixed_a0 = _check(ks, q)
         self.wt = None if weights is None else np.tile(np.asarray(weights, float), 2)
+        # the "s" group (fixed slopes: the rigid translations) may have weights of its own
+        self.wt_s = self.wt if slope_weights is None else np.tile(np.asarray(slope_weights, float), 2)
         n_k, n_r, n_c = self.q.shape
         self.lags = np.asarray(lags, float)
         if np.any(self.lags <= 0):
@@ -175,20 +194,23 @@ class _Problem:
         for g, _ in self.groups:
             cols = [] if self.fixed_a0 else [np.ones_like(p)]
             cols += {"d": [p, p * p], "s": [p * p], "c": []}[g]
-            self.bases[g] = self._w(_stack(np.column_stack(cols))) if cols else np.zeros((2 * n_k, 0))
+            self.bases[g] = self._w(_stack(np.column_stack(cols)), g) if cols else np.zeros((2 * n_k, 0))
             self.proj[g] = self._projector(self.bases[g])
-            self.lmat[g] = self._w(_stack(lag_s if g == "s" else lag_f))   # (2nk, nlag)
-        self.rs = self._w(_stack(self.resid))  # (2nk, nr, nc)
+            self.lmat[g] = self._w(_stack(lag_s if g == "s" else lag_f), g)   # (2nk, nlag)
+        self.rs = _stack(self.resid)  # (2nk, nr, nc), each group's columns with its weights
+        for g, cols in self.groups:
+            self.rs[:, :, cols] = self._w(self.rs[:, :, cols], g)
         # H_g = L_g^T P_g R  (nlag, nr, ncols in group)
         self.h = {g: (self.lmat[g].T @ (self.proj[g] @ self.rs[:, :, cols].reshape(2 * n_k, -1))).reshape(
                       len(self.lags), n_r, len(cols))
                   for g, cols in self.groups}
         self.lpl = {g: self.lmat[g].T @ self.proj[g] @ self.lmat[g] for g, _ in self.groups}
 
-    def _w(self, z):
-        if self.wt is None:
+    def _w(self, z, group: str):
+        wt = self.wt_s if group == "s" else self.wt
+        if wt is None:
             return z
-        return z * self.wt.reshape((-1,) + (1,) * (z.ndim - 1))
+        return z * wt.reshape((-1,) + (1,) * (z.ndim - 1))
 
     @staticmethod
     def _projector(basis: np.ndarray) -> np.ndarray:
@@ -221,7 +243,7 @@ class _Problem:
         lag_s = lag_f - p[:, None] / lags[None, :]
         for g, cols in self.groups:
             lagpart = _lag_part(d, lag_s if g == "s" else lag_f, e[:, cols])
-            r = self.rs[:, :, cols] - self._w(_stack(lagpart))
+            r = self.rs[:, :, cols] - self._w(_stack(lagpart), g)
             b = self.bases[g]
             if b.shape[1]:
                 coef, *_ = np.linalg.lstsq(b, r.reshape(2 * n_k, -1), rcond=None)
@@ -259,7 +281,7 @@ def _check_slope(slope0, n_r: int, n_c: int, dc: np.ndarray) -> tuple[np.ndarray
     return s0, sc
 
 
-def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None) -> RationalApprox:
+def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None, slope_weights=None) -> RationalApprox:
     """Roger's approximation, linear least squares entry by entry (Eq. 10, Roger form).
 
     Parameters
@@ -277,8 +299,11 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None) -> R
         :func:`minimum_state_fit`).
     weights : array (n_k,), optional
         Weight of each reduced frequency in the least squares (real and imaginary parts
-        alike; :func:`relative_weights`); default all 1. The same for every entry, so the
-        fit stays one linear operator on the data.
+        alike; :func:`relative_weights`); default all 1. The same for every row, so the
+        fit of a column stays one linear operator on the data.
+    slope_weights : array (n_k,), optional
+        Weights of the columns whose slope is fixed (``slope0``: the rigid translations)
+        in place of ``weights`` (:func:`translation_weights`).
 
     Returns
     -------
@@ -286,7 +311,7 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None) -> R
         ``kind="roger"``; ``d`` is ``[A_3 .. A_{n+2}]`` (n_rows, n_lag n_cols) and ``e`` the
         matching stack of identities, ``lags`` repeated per column.
     """
-    pr = _Problem(ks, q, lags, derivative_cols, slope0, weights)
+    pr = _Problem(ks, q, lags, derivative_cols, slope0, weights, slope_weights)
     n_k, n_r, n_c = pr.q.shape
     nl = len(pr.lags)
     alag = np.zeros((nl, n_r, n_c))
