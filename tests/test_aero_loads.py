@@ -26,7 +26,7 @@ from dzvload.aero import config as cfgmod
 from dzvload.aero import coupled, rfa
 from dzvload.aero.aircraft import build_aircraft, cut_resultant
 from dzvload.aero.beam import modal_analysis
-from dzvload.aero.pipeline import build_case, fit_weights, select_cases, translation_fit_weights
+from dzvload.aero.pipeline import build_case, fit_weights, rigid_fit_weights, select_cases
 from dzvload.aero.strip import generalized_aic
 from dzvload.aero.trim import element_cut_rows, mode_acceleration_rows, trim
 
@@ -110,7 +110,8 @@ def _ma(ac, m, full, w=W, unweighted=False):
     if fit.kind == "roger":     # the chain fits a Roger model's rows with Roger's own operator
         n_cols = fit.a0.shape[1]
         ma_fit = rfa.roger_fit(m.gaf.k, q_ma, fit.lags[::n_cols], fit.derivative_cols, slope0=s_ma,
-                               weights=fit_weights(ac, m.gaf.k), slope_weights=translation_fit_weights(ac, m.gaf.k))
+                               weights=fit_weights(ac, m.gaf.k), rigid_weights=rigid_fit_weights(ac, m.gaf.k),
+                               rigid_cols=range(mod.n_rigid))
     elif unweighted:
         kw = {} if s_ma is None else {"slope0": s_ma}
         ma_fit = rfa.fit_rows(fit, m.gaf.k, q_ma, **kw)
@@ -234,13 +235,15 @@ def test_state_space_all_modes_fs_equals_md_and_md_converges():
 def test_roger_fits_build_with_loads_in_equilibrium(n_lag):
     """rfa: {method: roger} builds end to end, its cut-load rows fitted by Roger's own operator
     (linear entry by entry, test_roger_fit_is_linear_in_the_data), and the plant's
-    force-summation loads equal the mode-acceleration recovery of its motion."""
+    force-summation loads equal the mode-acceleration recovery of its motion. (The overall
+    fit error, dominated by the largest k, where the rigid-body columns weigh least: 11 %
+    with 4 lags, 2 % with 8.)"""
     cfg = _coarse_cfg()
     cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": n_lag})})
     ac = build_aircraft(cfg)
     case = select_cases(cfg, 4)[0]
     m = build_case(ac, case)
-    assert m.fit.kind == "roger" and m.fit_error.total < 0.05
+    assert m.fit.kind == "roger" and m.fit_error.total < (0.15 if n_lag == 4 else 0.05)
     full = modal_analysis(ac.beam, case.fuel_fraction, None, 0.0)
     assert np.all(_rel(_fs(m), _ma(ac, m, full)) < 2e-5)
 
@@ -263,7 +266,7 @@ def _synthetic(seed):
     return ks, q, lags, dc, rng
 
 
-@pytest.mark.parametrize("weighted", [False, True, "translations"])
+@pytest.mark.parametrize("weighted", [False, True, "rigid"])
 def test_roger_fit_is_linear_in_the_data(weighted):
     """Roger's fit is one linear least-squares operator applied entry by entry, its k = 0 value and
     quasi-steady slopes included, with or without the weights of the reduced frequencies (the
@@ -275,9 +278,11 @@ def test_roger_fit_is_linear_in_the_data(weighted):
     slope = rng.normal(size=q.shape[1:])
     slope[:, ~dc] = np.nan
     w = rfa.relative_weights(ks, 0.05) if weighted else None
-    sw = rfa.translation_weights(ks, 0.05) if weighted == "translations" else None
-    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope, weights=w, slope_weights=sw)
-    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope, weights=w, slope_weights=sw)
+    kw = dict(weights=w)
+    if weighted == "rigid":   # two columns with the rigid-body weights, one of them with its slope fixed
+        kw.update(rigid_weights=rfa.rigid_body_weights(ks, 0.05), rigid_cols=[0, 1])
+    fit = rfa.roger_fit(ks, q, lags, dc, slope0=slope, **kw)
+    rows = rfa.roger_fit(ks, np.einsum("lr,krc->klc", t, q), lags, dc, slope0=t @ slope, **kw)
     scale = np.max(np.abs(fit.evaluate(ks)))
     assert np.allclose(rows.evaluate(ks), np.einsum("lr,krc->klc", t, fit.evaluate(ks)), rtol=0, atol=1e-9 * scale)
     assert np.allclose(rows.d, t @ fit.d, rtol=0, atol=1e-9 * np.max(np.abs(fit.d)))

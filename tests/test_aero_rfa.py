@@ -125,14 +125,14 @@ def test_relative_weights_are_one_below_the_floor_and_floor_over_k_above():
         relative_weights([0.0, 0.1], 0.05, 1.5)
 
 
-def test_translation_weights_add_floor_over_k_above_the_floor():
-    from dzvload.aero.rfa import translation_weights
+def test_rigid_body_weights_add_floor_over_k_above_the_floor():
+    from dzvload.aero.rfa import rigid_body_weights
 
-    assert np.allclose(translation_weights([0.0, 0.01, 0.05, 0.1, 0.2, 2.5], 0.05, 0.3),
+    assert np.allclose(rigid_body_weights([0.0, 0.01, 0.05, 0.1, 0.2, 2.5], 0.05, 0.3),
                        [1.0, 1.0, 1.0, 0.25, 0.075, 0.006])
 
 
-def test_translation_weights_fit_a_translation_column_relative_to_its_size_at_small_k():
+def test_rigid_body_weights_fit_a_translation_column_relative_to_its_size_at_small_k():
     """A translation column ``Q = ik S(k)``, its quasi-steady slope fixed, with Theodorsen's
     lift of a plunge velocity in ``S`` and a high-k part no 12 lags represent: weighed like
     the other columns the fit leaves 5 % of ``S`` at the tabulated k of 0.01-0.05 (the flight
@@ -140,7 +140,7 @@ def test_translation_weights_fit_a_translation_column_relative_to_its_size_at_sm
     (measured 5.3 % and 0.7 %), for a larger error at the largest k (1.7 % and 3.9 %)."""
     import scipy.special as sp
 
-    from dzvload.aero.rfa import relative_weights, translation_weights
+    from dzvload.aero.rfa import relative_weights, rigid_body_weights
 
     def s_of(k):
         k = np.asarray(k, float)
@@ -154,9 +154,9 @@ def test_translation_weights_fit_a_translation_column_relative_to_its_size_at_sm
     q = (1j * ks * s_of(ks))[:, None, None]
     low, high = ks[1:4], ks[-3:]
     got = []
-    for sw in (None, translation_weights(ks, 0.05, 0.3)):
+    for rw in (None, rigid_body_weights(ks, 0.05, 0.3)):
         fit = roger_fit(ks, q, default_lags(2.5, 12), np.array([True]), slope0=np.array([[-2 * np.pi]]),
-                        weights=relative_weights(ks, 0.05, 0.3), slope_weights=sw)
+                        weights=relative_weights(ks, 0.05, 0.3), rigid_weights=rw, rigid_cols=[0])
         s_fit = fit.evaluate(low)[:, 0, 0] / (1j * low)
         got.append((np.max(np.abs(s_fit - s_of(low)) / np.abs(s_of(low))),
                     np.max(np.abs(fit.evaluate(high)[:, 0, 0] - q[-3:, 0, 0]) / np.abs(q[-3:, 0, 0]))))

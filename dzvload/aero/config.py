@@ -223,8 +223,8 @@ class RfaCfg(_Strict):
     lags: Optional[list[float]] = Field(None, description="lag roots [-]; default spread over the k range")
     weight_k_floor: Optional[float] = Field(
         0.05, gt=0.0, description="Roger's fit weighs each tabulated k by weight_k_floor / k, at most 1 and "
-        "at least weight_min: about the same relative accuracy from this k on (the rigid translations' "
-        "columns, ik S(k), by a further min(1, weight_k_floor / k)); null: unweighted")
+        "at least weight_min: about the same relative accuracy from this k on (the rigid-body modes' "
+        "columns by a further min(1, weight_k_floor / k)); null: unweighted")
     weight_min: float = Field(0.3, ge=0.0, le=1.0, description="the least weight of a tabulated k in Roger's fit")
 
     @field_validator("n_lag", mode="before")

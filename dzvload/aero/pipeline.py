@@ -53,12 +53,13 @@ class LagTrial:
 
 
 def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None = None,
-            n_lag: int | None = None) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
+            n_lag: int | None = None, n_rigid: int = 0) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
     """Minimum-state (or Roger) fit of the GAFs and, with the same lags and E, the cut loads (Eq. 10).
 
     ``slopes`` = (GAF, cut-load) slopes at ``p = 0`` to match exactly
     (:func:`quasi_steady_slopes`), NaN in free columns. ``n_lag`` replaces the configured
-    count (needed when it is ``auto``).
+    count (needed when it is ``auto``). The first ``n_rigid`` columns, the rigid-body modes,
+    take Roger's rigid-body weights (:func:`rigid_fit_weights`).
     """
     cfg = ac.config.rfa
     count = cfg.n_lag if n_lag is None else n_lag
@@ -71,9 +72,9 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     if cfg.method == "roger":
         # one linear least-squares operator, entry by entry: the cut-load rows fitted by it are the
         # resultant of the fitted nodal forces, consistent with the modal rows by construction
-        wts, swts = fit_weights(ac, gaf.k), translation_fit_weights(ac, gaf.k)
-        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, weights=wts, slope_weights=swts),
-                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, weights=wts, slope_weights=swts))
+        kw = dict(weights=fit_weights(ac, gaf.k), rigid_weights=rigid_fit_weights(ac, gaf.k), rigid_cols=range(n_rigid))
+        return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, **kw),
+                rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, **kw))
     fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
     return fit, rfa.fit_rows(fit, gaf.k, gaf.q_load, slope0=s_load)
 
@@ -85,11 +86,11 @@ def fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
     return None if cfg.weight_k_floor is None else rfa.relative_weights(ks, cfg.weight_k_floor, cfg.weight_min)
 
 
-def translation_fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
-    """The weights of the rigid translation columns (Tx, Tz: their slopes fixed) in Roger's fit
-    (:func:`.rfa.translation_weights`), None for an unweighted fit."""
+def rigid_fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
+    """The weights of the rigid-body columns (Tx, Tz, Ry) in Roger's fit
+    (:func:`.rfa.rigid_body_weights`), None for an unweighted fit."""
     cfg = ac.config.rfa
-    return None if cfg.weight_k_floor is None else rfa.translation_weights(ks, cfg.weight_k_floor, cfg.weight_min)
+    return None if cfg.weight_k_floor is None else rfa.rigid_body_weights(ks, cfg.weight_k_floor, cfg.weight_min)
 
 
 #: Lag counts an ``rfa.n_lag: auto`` build tries, fewest first: the first whose full state space
@@ -98,9 +99,10 @@ def translation_fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
 LAG_LADDER = (2, 4, 6, 8, 10, 12, 16, 20)
 
 
-def fitted(ac: Aircraft, gaf: Gaf, slopes, n_lag: int | None = None) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
+def fitted(ac: Aircraft, gaf: Gaf, slopes, n_lag: int | None = None,
+           n_rigid: int = 0) -> tuple[rfa.RationalApprox, rfa.RationalApprox]:
     """:func:`fit_gaf`, and for a minimum-state fit the cut-load rows made consistent with the modal rows."""
-    fit, load_fit = fit_gaf(ac, gaf, slopes, n_lag)
+    fit, load_fit = fit_gaf(ac, gaf, slopes, n_lag, n_rigid)
     if fit.kind != "roger":
         # minimum-state: cut-load rows weighted like the modal rows, force summation in equilibrium
         # with the modes (the modal rows refitted with them when the row problem has many
@@ -135,7 +137,7 @@ def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult,
     exact, reuse, trials, best = None, None, [], None
     for n in LAG_LADDER:
         try:
-            fit, load_fit = fitted(ac, gaf, slopes, n)
+            fit, load_fit = fitted(ac, gaf, slopes, n, modal.n_rigid)
             full = state_space(ac, modal, fit, load_fit, keep_positions)
         except ModelError as exc:
             trials.append(LagTrial(n, float("nan"), "", float("nan"), False, str(exc)))
@@ -213,7 +215,7 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
     if cfg.rfa.n_lag == "auto":
         fit, load_fit, full, trials, checked = search_lags(ac, case, modal, tr, gaf, slopes, keep_positions)
     else:
-        fit, load_fit = fitted(ac, gaf, slopes)
+        fit, load_fit = fitted(ac, gaf, slopes, n_rigid=modal.n_rigid)
     ferr = rfa.fit_error(fit, gaf.k, gaf.q_hh)
     lerr = rfa.fit_error(load_fit, gaf.k, gaf.q_load)
     t4 = time.perf_counter()

@@ -119,18 +119,19 @@ def relative_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
     return np.clip(k_floor / np.maximum(ks, 1e-300), w_min, 1.0)
 
 
-def translation_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
-    """Weights of the rigid translation columns (Tx, Tz) in Roger's fit: :func:`relative_weights`
+def rigid_body_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
+    """Weights of the rigid-body columns (Tx, Tz, Ry) in Roger's fit: :func:`relative_weights`
     times ``min(1, k_floor / k)``.
 
-    A translation acts through its velocity only, so its GAF column is ``ik S(k)``
-    (:func:`dzvload.aero.gafs.quasi_steady_slopes`) and its entries vanish like k: weighed
-    like the other columns, the small k, where ``S`` holds the flight-mechanics derivatives
-    (the angle-of-attack lift and moment of a plunge velocity), are fitted to a fraction of
-    their size. The further factor fits ``S(k)`` to about the same relative accuracy at
-    every k below ``k_floor``. A near-neutral aircraft's low-frequency response (the
-    doublet lattice's, with its centre of gravity near the neutral point) turns a fraction
-    of a per cent of error there into tens of per cent of its loads.
+    Beyond its value at k = 0 (exact in the fit), a rigid-body column grows like k: a
+    translation acts through its velocity only (``Q = ik S(k)``,
+    :func:`dzvload.aero.gafs.quasi_steady_slopes`), and the pitch column's change from its
+    steady value is its pitch-rate damping. Weighed like the elastic columns, the small k,
+    where these hold the flight-mechanics derivatives, are fitted to a fraction of their
+    size; the further factor fits them to about the same relative accuracy at every k below
+    ``k_floor``. On an aircraft near neutral static stability (the doublet lattice's BWB)
+    a fraction of a per cent of error there became tens of per cent of the low-frequency
+    response of its loads.
     """
     ks = np.asarray(ks, float)
     return relative_weights(ks, k_floor, w_min) * np.minimum(1.0, k_floor / np.maximum(ks, 1e-300))
@@ -159,15 +160,18 @@ class _Problem:
 
     Groups: ``"d"`` columns with ``A1, A2`` (free slope), ``"s"`` columns with ``A1, A2``
     whose slope at ``p = 0`` is fixed (``A1 = S0 - D R0^-1 E`` eliminated, see
-    :func:`minimum_state_fit`), ``"c"`` columns without ``A1, A2``.
+    :func:`minimum_state_fit`), ``"c"`` columns without ``A1, A2``; a key ending in ``"r"``
+    holds columns of ``rigid_cols``, weighed by ``rigid_weights`` (the others by ``weights``).
     """
 
-    def __init__(self, ks, q, lags, derivative_cols, slope0=None, weights=None, slope_weights=None):
+    def __init__(self, ks, q, lags, derivative_cols, slope0=None, weights=None, rigid_weights=None, rigid_cols=None):
         self.ks, self.q, self.fixed_a0 = _check(ks, q)
         self.wt = None if weights is None else np.tile(np.asarray(weights, float), 2)
-        # the "s" group (fixed slopes: the rigid translations) may have weights of its own
-        self.wt_s = self.wt if slope_weights is None else np.tile(np.asarray(slope_weights, float), 2)
+        self.wt_r = self.wt if rigid_weights is None else np.tile(np.asarray(rigid_weights, float), 2)
         n_k, n_r, n_c = self.q.shape
+        rigid = np.zeros(n_c, bool)
+        if rigid_cols is not None:
+            rigid[np.asarray(rigid_cols, int)] = True
         self.lags = np.asarray(lags, float)
         if np.any(self.lags <= 0):
             raise InputError("rfa.lags", self.lags.tolist(), "lag roots are > 0")
@@ -189,14 +193,15 @@ class _Problem:
         lag_f = p[:, None] / (p[:, None] + self.lags[None, :])
         lag_s = lag_f - p[:, None] / self.lags[None, :]          # p/(p+g) - p/g: zero slope at 0
         kinds = {"d": dc & ~sc, "s": sc, "c": ~dc}
-        self.groups = [(g, np.flatnonzero(m)) for g, m in kinds.items() if np.any(m)]
+        self.groups = [(g + r, np.flatnonzero(m & (rigid if r else ~rigid)))
+                       for g, m in kinds.items() for r in ("", "r") if np.any(m & (rigid if r else ~rigid))]
         self.lmat, self.bases, self.proj = {}, {}, {}
         for g, _ in self.groups:
             cols = [] if self.fixed_a0 else [np.ones_like(p)]
-            cols += {"d": [p, p * p], "s": [p * p], "c": []}[g]
+            cols += {"d": [p, p * p], "s": [p * p], "c": []}[g[0]]
             self.bases[g] = self._w(_stack(np.column_stack(cols)), g) if cols else np.zeros((2 * n_k, 0))
             self.proj[g] = self._projector(self.bases[g])
-            self.lmat[g] = self._w(_stack(lag_s if g == "s" else lag_f), g)   # (2nk, nlag)
+            self.lmat[g] = self._w(_stack(lag_s if g[0] == "s" else lag_f), g)   # (2nk, nlag)
         self.rs = _stack(self.resid)  # (2nk, nr, nc), each group's columns with its weights
         for g, cols in self.groups:
             self.rs[:, :, cols] = self._w(self.rs[:, :, cols], g)
@@ -207,7 +212,7 @@ class _Problem:
         self.lpl = {g: self.lmat[g].T @ self.proj[g] @ self.lmat[g] for g, _ in self.groups}
 
     def _w(self, z, group: str):
-        wt = self.wt_s if group == "s" else self.wt
+        wt = self.wt_r if group.endswith("r") else self.wt
         if wt is None:
             return z
         return z * wt.reshape((-1,) + (1,) * (z.ndim - 1))
@@ -242,7 +247,7 @@ class _Problem:
         lag_f = p[:, None] / (p[:, None] + lags[None, :])
         lag_s = lag_f - p[:, None] / lags[None, :]
         for g, cols in self.groups:
-            lagpart = _lag_part(d, lag_s if g == "s" else lag_f, e[:, cols])
+            lagpart = _lag_part(d, lag_s if g[0] == "s" else lag_f, e[:, cols])
             r = self.rs[:, :, cols] - self._w(_stack(lagpart), g)
             b = self.bases[g]
             if b.shape[1]:
@@ -252,12 +257,12 @@ class _Problem:
                 if self.a0 is None:
                     a0[:, cols] = coef[0]
                     i = 1
-                if g == "d":
+                if g[0] == "d":
                     a1[:, cols] = coef[i]
                     a2[:, cols] = coef[i + 1]
-                elif g == "s":
+                elif g[0] == "s":
                     a2[:, cols] = coef[i]
-            if g == "s":
+            if g[0] == "s":
                 a1[:, cols] = self.slope0[:, cols] - d @ (e[:, cols] / lags[:, None])
         return a0, a1, a2
 
@@ -281,7 +286,8 @@ def _check_slope(slope0, n_r: int, n_c: int, dc: np.ndarray) -> tuple[np.ndarray
     return s0, sc
 
 
-def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None, slope_weights=None) -> RationalApprox:
+def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None, rigid_weights=None,
+              rigid_cols=None) -> RationalApprox:
     """Roger's approximation, linear least squares entry by entry (Eq. 10, Roger form).
 
     Parameters
@@ -301,9 +307,11 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None, slop
         Weight of each reduced frequency in the least squares (real and imaginary parts
         alike; :func:`relative_weights`); default all 1. The same for every row, so the
         fit of a column stays one linear operator on the data.
-    slope_weights : array (n_k,), optional
-        Weights of the columns whose slope is fixed (``slope0``: the rigid translations)
-        in place of ``weights`` (:func:`translation_weights`).
+    rigid_weights : array (n_k,), optional
+        Weights of the columns ``rigid_cols`` (the rigid-body modes) in place of ``weights``
+        (:func:`rigid_body_weights`).
+    rigid_cols : sequence of int, optional
+        Those columns.
 
     Returns
     -------
@@ -311,7 +319,7 @@ def roger_fit(ks, q, lags, derivative_cols=None, slope0=None, weights=None, slop
         ``kind="roger"``; ``d`` is ``[A_3 .. A_{n+2}]`` (n_rows, n_lag n_cols) and ``e`` the
         matching stack of identities, ``lags`` repeated per column.
     """
-    pr = _Problem(ks, q, lags, derivative_cols, slope0, weights, slope_weights)
+    pr = _Problem(ks, q, lags, derivative_cols, slope0, weights, rigid_weights, rigid_cols)
     n_k, n_r, n_c = pr.q.shape
     nl = len(pr.lags)
     alag = np.zeros((nl, n_r, n_c))
