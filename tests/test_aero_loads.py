@@ -231,19 +231,19 @@ def test_state_space_all_modes_fs_equals_md_and_md_converges():
     assert np.max(errs[6]) > 1e-2 and np.max(errs[20]) > 1e-3
 
 
-@pytest.mark.parametrize("n_lag", [4, 8])
-def test_roger_fits_build_with_loads_in_equilibrium(n_lag):
+@pytest.mark.parametrize("n_lag, rigid", [(4, False), (8, False), (8, True)])
+def test_roger_fits_build_with_loads_in_equilibrium(n_lag, rigid):
     """rfa: {method: roger} builds end to end, its cut-load rows fitted by Roger's own operator
     (linear entry by entry, test_roger_fit_is_linear_in_the_data), and the plant's
-    force-summation loads equal the mode-acceleration recovery of its motion. (The overall
-    fit error, dominated by the largest k, where the rigid-body columns weigh least: 11 %
-    with 4 lags, 2 % with 8.)"""
+    force-summation loads equal the mode-acceleration recovery of its motion; with the
+    rigid-body weights too (rfa.rigid_body_weights)."""
     cfg = _coarse_cfg()
-    cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": n_lag})})
+    cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"method": "roger", "n_lag": n_lag,
+                                                                   "rigid_body_weights": rigid})})
     ac = build_aircraft(cfg)
     case = select_cases(cfg, 4)[0]
     m = build_case(ac, case)
-    assert m.fit.kind == "roger" and m.fit_error.total < (0.15 if n_lag == 4 else 0.05)
+    assert m.fit.kind == "roger" and m.fit_error.total < 0.05
     full = modal_analysis(ac.beam, case.fuel_fraction, None, 0.0)
     assert np.all(_rel(_fs(m), _ma(ac, m, full)) < 2e-5)
 

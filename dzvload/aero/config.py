@@ -223,9 +223,13 @@ class RfaCfg(_Strict):
     lags: Optional[list[float]] = Field(None, description="lag roots [-]; default spread over the k range")
     weight_k_floor: Optional[float] = Field(
         0.05, gt=0.0, description="Roger's fit weighs each tabulated k by weight_k_floor / k, at most 1 and "
-        "at least weight_min: about the same relative accuracy from this k on (the rigid-body modes' "
-        "columns by a further min(1, weight_k_floor / k)); null: unweighted")
+        "at least weight_min: about the same relative accuracy from this k on; null: unweighted")
     weight_min: float = Field(0.3, ge=0.0, le=1.0, description="the least weight of a tabulated k in Roger's fit")
+    rigid_body_weights: bool = Field(
+        False, description="Roger's fit weighs the rigid-body modes' columns by a further min(1, weight_k_floor / k) "
+        "(dzvload.aero.rfa.rigid_body_weights): their flight-mechanics derivatives fitted to about the same relative "
+        "accuracy at small k. For an aircraft near neutral static stability (the doublet-lattice BWB); it can leave "
+        "the balanced reduction no order without poles above 400 1/s")
 
     @field_validator("n_lag", mode="before")
     @classmethod

@@ -59,7 +59,7 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     ``slopes`` = (GAF, cut-load) slopes at ``p = 0`` to match exactly
     (:func:`quasi_steady_slopes`), NaN in free columns. ``n_lag`` replaces the configured
     count (needed when it is ``auto``). The first ``n_rigid`` columns, the rigid-body modes,
-    take Roger's rigid-body weights (:func:`rigid_fit_weights`).
+    take Roger's rigid-body weights when asked (:func:`rigid_fit_weights`).
     """
     cfg = ac.config.rfa
     count = cfg.n_lag if n_lag is None else n_lag
@@ -72,7 +72,8 @@ def fit_gaf(ac: Aircraft, gaf: Gaf, slopes: tuple[np.ndarray, np.ndarray] | None
     if cfg.method == "roger":
         # one linear least-squares operator, entry by entry: the cut-load rows fitted by it are the
         # resultant of the fitted nodal forces, consistent with the modal rows by construction
-        kw = dict(weights=fit_weights(ac, gaf.k), rigid_weights=rigid_fit_weights(ac, gaf.k), rigid_cols=range(n_rigid))
+        rigid = rigid_fit_weights(ac, gaf.k)
+        kw = dict(weights=fit_weights(ac, gaf.k), rigid_weights=rigid, rigid_cols=None if rigid is None else range(n_rigid))
         return (rfa.roger_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh, **kw),
                 rfa.roger_fit(gaf.k, gaf.q_load, lags, dcols, slope0=s_load, **kw))
     fit = rfa.minimum_state_fit(gaf.k, gaf.q_hh, lags, dcols, slope0=s_hh)
@@ -87,10 +88,12 @@ def fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
 
 
 def rigid_fit_weights(ac: Aircraft, ks) -> np.ndarray | None:
-    """The weights of the rigid-body columns (Tx, Tz, Ry) in Roger's fit
-    (:func:`.rfa.rigid_body_weights`), None for an unweighted fit."""
+    """The weights of the rigid-body columns (Tx, Tz, Ry) in Roger's fit with ``rfa.rigid_body_weights``
+    (:func:`.rfa.rigid_body_weights`); None (weighed like the others) without it or for an unweighted fit."""
     cfg = ac.config.rfa
-    return None if cfg.weight_k_floor is None else rfa.rigid_body_weights(ks, cfg.weight_k_floor, cfg.weight_min)
+    if cfg.weight_k_floor is None or not cfg.rigid_body_weights:
+        return None
+    return rfa.rigid_body_weights(ks, cfg.weight_k_floor, cfg.weight_min)
 
 
 #: Lag counts an ``rfa.n_lag: auto`` build tries, fewest first: the first whose full state space

@@ -131,7 +131,9 @@ def rigid_body_weights(ks, k_floor: float, w_min: float = 0.0) -> np.ndarray:
     size; the further factor fits them to about the same relative accuracy at every k below
     ``k_floor``. On an aircraft near neutral static stability (the doublet lattice's BWB)
     a fraction of a per cent of error there became tens of per cent of the low-frequency
-    response of its loads.
+    response of its loads. The largest k then weigh little in these columns, and a
+    balanced reduction of the state space may find no order without fast poles (the strip
+    model's BWB, mass cases 1-3): hence ``rfa.rigid_body_weights`` is off by default.
     """
     ks = np.asarray(ks, float)
     return relative_weights(ks, k_floor, w_min) * np.minimum(1.0, k_floor / np.maximum(ks, 1e-300))
