@@ -110,10 +110,18 @@ def flutter_row(name, source, published, m, k, ks, q, b, rho, speeds, fits=FITS,
     return [(label, source, v, w, v / v_pub - 1.0, w / w_pub - 1.0) for label, v, w in rows]
 
 
-def bwb_rows(rfa_update: dict | None = None, reduce_states: int | None = None):
-    """Every mass case of the packaged aircraft (its fit replaced by ``rfa_update``) as
-    ``dzvload model build`` checks it: the full state space's response and flutter against the
-    GAFs, and with ``reduce_states`` the response of the reduced model it writes."""
+#: The reduced frequencies of the packaged aircraft on the doublet lattice: its table with points between.
+DLM_K = [0.0, 0.01, 0.02, 0.035, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.65, 0.8, 0.9, 1.0, 1.1,
+         1.25, 1.5, 2.0, 2.5]
+#: States of its plants (the nearest order without fast poles is taken).
+DLM_REDUCE_STATES = 50
+
+
+def bwb_rows(rfa_update: dict | None = None, reduce_states: int | None = None, aero_update: dict | None = None):
+    """Every mass case of the packaged aircraft (its fit replaced by ``rfa_update``, its
+    aerodynamics by ``aero_update``) as ``dzvload model build`` checks it: the full state
+    space's response and flutter against the GAFs, and with ``reduce_states`` the response of
+    the reduced model it writes."""
     import time
 
     from dzvload.aero import config as cfgmod
@@ -125,6 +133,8 @@ def bwb_rows(rfa_update: dict | None = None, reduce_states: int | None = None):
     cfg = cfgmod.load()
     if rfa_update:
         cfg = cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update=rfa_update)})
+    if aero_update:
+        cfg = cfg.model_copy(update={"aero": cfg.aero.model_copy(update=aero_update)})
     ac = build_aircraft(cfg)
     out = []
     with single_thread():
@@ -183,6 +193,8 @@ def main() -> None:
                          with_k_method=False)
     ac, bwb = bwb_rows(reduce_states=REDUCE_STATES)
     _, ms = bwb_rows({"method": "minimum_state", "n_lag": 8})
+    _, dl = bwb_rows({"rigid_body_weights": True}, DLM_REDUCE_STATES, {"method": "dlm", "k": DLM_K})
+    _, dl_plain = bwb_rows(None, DLM_REDUCE_STATES, {"method": "dlm", "k": DLM_K})
     lines = [
         "# Validation",
         "",
@@ -308,6 +320,44 @@ def main() -> None:
         "its full model (repeated lag roots: an ill-conditioned eigenvector basis, so frequency",
         "responses go through one Schur decomposition) costs most of the build time in the",
         "balanced reduction.",
+        "",
+        "### The same aircraft on the doublet lattice (not yet its default)",
+        "",
+        "`aero: {method: dlm}` (12 chordwise boxes per strip, the 1 g trim from the same doublet lattice),",
+        f"{len(DLM_K)} reduced frequencies (the table above with points between), Roger's fit of 12 lags",
+        f"with `rfa: {{rigid_body_weights: true}}`, and plants of about {DLM_REDUCE_STATES} states",
+        f"(`dzvload model build --reduce {DLM_REDUCE_STATES} --sas`). The structure is not retuned for these",
+        "aerodynamics: mass case 4's open-loop eta_z-law peaks sit at 4.7 and 12.2 rad/s, not at",
+        "the paper's 5.94 and 12.58.",
+        "",
+        "| mass case | full: response error (worst output) | written plant: states | response error | "
+        "p-k flutter [m/s] | state space [m/s] | difference | k-method [m/s] | build [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in dl:
+        lines.append(f"| {r['case']} | {_worst(r['resp'])} | {r['written']} | {_worst(r['red'])} | {_flutter_cells(r)} | "
+                     f"{r['time']:.0f} |")
+    lines += [
+        "",
+        "(The first build computes the doublet lattice's influence matrices at every tabulated k;",
+        "the others reuse them.) Without the rigid-body weights the same state spaces miss:",
+        "",
+        "| mass case | full: response error (worst output) | Fz | written plant: response error |",
+        "|---|---|---|---|",
+    ]
+    for r in dl_plain:
+        lines.append(f"| {r['case']} | {_worst(r['resp'])} | {r['resp']['Fz']:.1%} | {_worst(r['red'])} |")
+    lines += [
+        "",
+        "On the doublet lattice this aircraft is near neutral static stability (its slowest poles",
+        "an unstable oscillation of about 0.08 rad/s), so its open-loop response below about",
+        "0.6 rad/s is large and turns a fraction of a per cent of error in the rigid-body columns'",
+        "small-k terms (the lift and moment of a plunge velocity, the pitch damping) into tens of",
+        "per cent of the loads. Weighed like the elastic columns those terms are fitted to a",
+        "fraction of their size; `rfa.rigid_body_weights` fits them to about the same relative",
+        "accuracy at every small k (`dzvload.aero.rfa.rigid_body_weights`). On the strip model it",
+        "is off: there it left mass cases 1-3 no balanced order within four of 40 without a pole",
+        "above 400 1/s.",
         "",
         "The k-method orders its branches by frequency at each k and does not track modes; on the",
         "free aircraft, where the first wing mode couples with the rigid-body pitch, it can miss",

@@ -261,6 +261,40 @@ def test_model_build_with_dlm_from_the_yaml(tmp_path, capsys):
     assert exc.value.code == 2 and "aero.dlm_panels" in err and "Traceback" not in err
 
 
+#: The reduced frequencies of the doublet-lattice BWB below: the packaged table with points between.
+DLM_K = [0.0, 0.01, 0.02, 0.035, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.65, 0.8, 0.9, 1.0, 1.1,
+         1.25, 1.5, 2.0, 2.5]
+
+
+@pytest.mark.slow(reason="the whole BWB on the doublet lattice at 22 reduced frequencies and at the check's 80")
+def test_the_bwb_on_the_doublet_lattice_passes_its_check_with_the_rigid_body_weights():
+    """The packaged BWB with ``aero: {method: dlm}``, the k table :data:`DLM_K` and
+    ``rfa.rigid_body_weights``: mass case 4's full state space and its plant of 50 states
+    (the nearest order without fast poles) within 5 % of the GAFs' responses (measured: eta_z
+    law 3.8 % and 4.3 %, the loads 0.1-1.0 %). Without the rigid-body weights the loads miss
+    by more than 30 % (54 % measured, below 0.6 rad/s): on the doublet lattice this aircraft
+    is near neutral static stability, and its low-frequency response turns a fraction of a
+    per cent of error in the rigid-body columns' flight-mechanics terms into tens of per cent."""
+    from dataclasses import replace
+
+    from dzvload.aero import pipeline, verify
+    from dzvload.aero.gafs import quasi_steady_slopes
+
+    cfg = cfgmod.load(None)
+    cfg = cfg.model_copy(update={"aero": cfg.aero.model_copy(update={"method": "dlm", "k": DLM_K}),
+                                 "rfa": cfg.rfa.model_copy(update={"rigid_body_weights": True})})
+    ac = build_aircraft(cfg)
+    m = pipeline.build_case(ac, pipeline.select_cases(cfg, 4)[0], reduce_states=50)
+    w = verify.response_grid()
+    exact = verify.exact_response(ac, m, w)
+    full, red = verify.response_errors(exact, w, m.full), verify.response_errors(exact, w, m.reduced.model)
+    assert max(full.values()) < verify.RESPONSE_TOLERANCE and max(red.values()) < verify.RESPONSE_TOLERANCE
+    plain = replace(ac, config=cfg.model_copy(update={"rfa": cfg.rfa.model_copy(update={"rigid_body_weights": False})}))
+    fit, load_fit = pipeline.fitted(plain, m.gaf, quasi_steady_slopes(plain, m.modal, m.trim), n_rigid=m.modal.n_rigid)
+    errs = verify.response_errors(exact, w, pipeline.state_space(plain, m.modal, fit, load_fit))
+    assert min(errs[x] for x in ("Fz", "Mx", "My")) > 0.3
+
+
 def test_bwb_steady_lift_slope_and_gaf_shapes():
     """The BWB's steady lift slope from the DLM (k = 0, rigid pitch) lies within 20 % of the
     DATCOM value the strip model uses (measured -13 % with 6 x 1 boxes: 3-D and
