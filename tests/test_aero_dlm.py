@@ -272,7 +272,7 @@ def test_the_bwb_on_the_doublet_lattice_passes_its_check_with_the_rigid_body_wei
     ``rfa.rigid_body_weights``: mass case 4's full state space and its plant of 50 states
     (the nearest order without fast poles) within 5 % of the GAFs' responses (measured: eta_z
     law 3.8 % and 4.3 %, the loads 0.1-1.0 %). Without the rigid-body weights the loads miss
-    by more than 30 % (54 % measured, below 0.6 rad/s): on the doublet lattice this aircraft
+    by more than 30 % (41 % measured, below 0.6 rad/s): on the doublet lattice this aircraft
     is near neutral static stability, and its low-frequency response turns a fraction of a
     per cent of error in the rigid-body columns' flight-mechanics terms into tens of per cent."""
     from dataclasses import replace
