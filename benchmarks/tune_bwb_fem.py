@@ -21,7 +21,7 @@ window ([3, 9] and [9, 18] rad/s, the highest local maximum inside). Newton on (
 finite-difference Jacobian, steps limited. At the end the open-loop peaks, the aeroelastic poles and
 the closed loop's dominant peaks are printed. Exit code 1 when it does not converge.
 
-Usage: python benchmarks/tune_bwb_fem.py [--config FILE] [--case 4] [--tol 1e-3]
+Usage: python benchmarks/tune_bwb_fem.py [--config FILE] [--case 4] [--reduce 40] [--tol 1e-3]
 Prints the station values to copy into bwb_fem.yaml (or the FILE given, a variant of it: another
 aerodynamic method, say).
 """
@@ -58,10 +58,10 @@ def configured(raw: dict, nsm: float, ei_scale: float) -> dict:
     return d
 
 
-def analyse(raw: dict, case: int = 4) -> dict:
+def analyse(raw: dict, case: int = 4, reduce_states: int = REDUCE_STATES) -> dict:
     """Mass case ``case``: the study's plant, its SAS and the closed loop's eta_z-law peaks."""
     cfg = config.parse(raw)
-    m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0], REDUCE_STATES, REDUCE_METHOD)
+    m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0], reduce_states, REDUCE_METHOD)
     plant = m.reduced.model
     gains = design_sas_gains_full(plant)
     loop = sas_closed_loop(plant, gains)
@@ -87,6 +87,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=None, help="aircraft YAML (default: the packaged bwb_fem.yaml)")
     ap.add_argument("--case", type=int, default=4)
+    ap.add_argument("--reduce", type=int, default=REDUCE_STATES, help="states of the plant (dzvload model build --reduce)")
     ap.add_argument("--tol", type=float, default=1e-3, help="relative tolerance on both peaks (the SAS redesign "
                     "of every evaluation makes the peaks move by ~1e-3 from step to step below that)")
     args = ap.parse_args(argv)
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
     x = np.array([(float(wing["stations"][0]["mass"]) - BOX[0][0]) / BOX[0][1], 0.0])   # nsm, log EI scale
     steps = np.array([1.0, 0.01])
     for it in range(12):
-        an = analyse(configured(raw, x[0], np.exp(x[1])), args.case)
+        an = analyse(configured(raw, x[0], np.exp(x[1])), args.case, args.reduce)
         w = tracked(an)
         r = np.log(TARGET / w)
         print(f"iter {it}: nsm {x[0]:.4f} kg/m^2, EI_out x{np.exp(x[1]):.5f}; closed-loop peaks {np.round(w, 4)}",
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
         if np.max(np.abs(r)) < args.tol:
             break
         jac = np.column_stack([np.log(tracked(analyse(configured(raw, *(x + h * e)[:1], np.exp((x + h * e)[1])),
-                                                      args.case)) / w) / h for e, h in zip(np.eye(2), steps)])
+                                                      args.case, args.reduce)) / w) / h for e, h in zip(np.eye(2), steps)])
         step = np.linalg.solve(jac, r)
         step *= min(1.0, 8.0 / max(abs(step[0]), 1e-12), 0.3 / max(abs(step[1]), 1e-12))
         x = x + step
