@@ -187,7 +187,7 @@ def main() -> None:
     table += flutter_row("Rigid plate on pitch and plunge springs, doublet lattice 5 x 20, Mach 0.5",
                          f"pyNastran's 2_mode_flutter deck, MSC Nastran 2005 PKNL: {plate_v:.1f} m/s, {plate_w:.1f} rad/s "
                          f"at {plate_rho:.3f} kg/m^3", (plate_v, plate_w),
-                         plate.phi.T @ plate.mass @ plate.phi, plate.phi.T @ plate.stiffness @ plate.phi, plate_ks,
+                         *plate.modal, plate_ks,
                          plate2dof.plate_dlm_gafs(plate, plate_ks), plate.b, plate_rho, np.linspace(20.0, 250.0, 231),
                          fits=(("roger", 4), ("roger", 6), ("minimum-state", 4), ("minimum-state", 2)),
                          with_k_method=False)

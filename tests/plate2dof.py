@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 CHORD, SPAN, THICKNESS, RHO_AL = 1.0, 10.0, 0.01, 2800.0
 K_PLUNGE, K_PITCH = 1e5, 1e5            # CELAS2 at the leading edge [N/m], [N m/rad]
@@ -49,6 +50,11 @@ class Plate:
     phi: np.ndarray         # (2, 2) mode shapes (columns) in (h, theta)
     b: float                # reference semichord [m]
 
+    @property
+    def modal(self) -> tuple[np.ndarray, np.ndarray]:
+        """Generalised mass and stiffness of the two modes (diagonal)."""
+        return self.phi.T @ self.mass @ self.phi, self.phi.T @ self.stiffness @ self.phi
+
 
 def plate() -> Plate:
     """Lumped mass of the rigid plate about the leading edge; its two modes.
@@ -62,8 +68,6 @@ def plate() -> Plate:
     m, s, i = per_line.sum(), per_line @ x, per_line @ x**2
     mass = np.array([[m, -s], [-s, i]])
     stiffness = np.diag([K_PLUNGE, K_PITCH])
-    import scipy.linalg
-
     _, phi = scipy.linalg.eigh(stiffness, mass)
     return Plate(mass, stiffness, phi, CHORD / 2)
 

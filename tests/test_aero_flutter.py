@@ -280,13 +280,13 @@ def test_swept_wing_pk_and_roger_state_space_flutter(swept):
 def plate():
     p = plate2dof.plate()
     ks = np.r_[0.0, np.geomspace(0.01, 2.5, 40)]
-    m, k = p.phi.T @ p.mass @ p.phi, p.phi.T @ p.stiffness @ p.phi
+    m, k = p.modal
     return p, m, k, ks, plate2dof.plate_dlm_gafs(p, ks)
 
 
 def test_plate_modes_are_nastrans():
     p = plate2dof.plate()
-    m, k = p.phi.T @ p.mass @ p.phi, p.phi.T @ p.stiffness @ p.phi
+    m, k = p.modal
     np.testing.assert_allclose(np.sqrt(np.diag(k) / np.diag(m)), plate2dof.NASTRAN_MODES_RAD_S, rtol=1e-6)
 
 
