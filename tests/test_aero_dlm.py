@@ -13,15 +13,13 @@ import sys
 import numpy as np
 import pytest
 
-pytest.importorskip("panelaero")
-
-from dzvload.aero import config as cfgmod  # noqa: E402
-from dzvload.aero import dlm  # noqa: E402
-from dzvload.aero.aircraft import build_aircraft  # noqa: E402
-from dzvload.aero.beam import BeamElement, BeamModel  # noqa: E402
-from dzvload.aero.flutter import first_crossing, k_method  # noqa: E402
-from dzvload.aero.strip import section_matrix  # noqa: E402
-from dzvload.errors import InputError  # noqa: E402
+from dzvload.aero import config as cfgmod
+from dzvload.aero import dlm
+from dzvload.aero.aircraft import build_aircraft
+from dzvload.aero.beam import BeamElement, BeamModel
+from dzvload.aero.flutter import first_crossing, k_method
+from dzvload.aero.strip import section_matrix
+from dzvload.errors import InputError
 
 
 def _lift_slope(mesh, k_per_m=0.0):
@@ -200,6 +198,28 @@ def test_bwb_mesh_covers_the_strip_planform_and_the_elevator():
             assert end[0] == pytest.approx(x_le + (1 - elev.chord_fraction) * chord, rel=1e-12)
     with pytest.raises(InputError, match="aero.dlm_panels"):
         dlm.aircraft_mesh(ac, 1, 1)
+
+
+def test_influence_matrices_are_kept_across_mass_and_stiffness_changes_not_across_mach():
+    """Two aircraft that differ only in a stiffness share their influence matrices (a tuning
+    loop, a second command in one process); another Mach number gets its own, and a fresh set
+    gives the same pressures bit for bit."""
+    import copy
+
+    import yaml
+
+    raw = yaml.safe_load(open(cfgmod.default_config_path()))
+    stiffer, faster = copy.deepcopy(raw), copy.deepcopy(raw)
+    for st in next(c for c in stiffer["components"] if c["name"] == "wing")["stations"]:
+        st["ei_out"] = 2.0 * float(st["ei_out"])
+    faster["flight"]["mach"] = 0.80
+    a = dlm.dlm_model(build_aircraft(cfgmod.parse(raw))).aic
+    assert dlm.dlm_model(build_aircraft(cfgmod.parse(stiffer))).aic is a
+    b = dlm.dlm_model(build_aircraft(cfgmod.parse(faster))).aic
+    assert b is not a and b.mach == 0.80 and a.mach == raw["flight"]["mach"]
+    w = np.ones(a.mesh.n)
+    fresh = dlm.SymmetricAic(a.mesh, a.mach, a.kernel)
+    assert np.array_equal(fresh.pressure(0.03, w), a.pressure(0.03, w))
 
 
 def test_flap_normalwash_is_a_rotation_about_the_hinge_line():

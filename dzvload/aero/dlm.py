@@ -513,6 +513,22 @@ class DlmModel:
 
 # keyed by the beam model (shared by an Aircraft and its dataclasses.replace copies)
 _CACHE: dict[int, tuple[weakref.ref, tuple, DlmModel]] = {}
+# influence matrices by box geometry, Mach number and kernel: an aircraft that differs only in its
+# masses or stiffnesses (a tuning loop, a second command in one process) reuses them
+_AIC_CACHE: dict[tuple, SymmetricAic] = {}
+#: Influence-matrix sets kept (each holds its LU factors, about 1.3 MB per reduced frequency at 288 boxes).
+AIC_CACHE_SIZE = 2
+
+
+def _aic(mesh: PanelMesh, mach: float, kernel: str) -> SymmetricAic:
+    key = (tuple(np.ascontiguousarray(getattr(mesh, f)).tobytes()
+                 for f in ("corners", "collocation", "force_point", "normal", "area", "chord")),
+           mesh.n, float(mach), kernel)
+    aic = _AIC_CACHE.pop(key, None) or SymmetricAic(mesh, mach, kernel)
+    _AIC_CACHE[key] = aic                      # most recently used last
+    while len(_AIC_CACHE) > AIC_CACHE_SIZE:
+        del _AIC_CACHE[next(iter(_AIC_CACHE))]
+    return aic
 
 
 def dlm_model(ac) -> DlmModel:
@@ -526,7 +542,7 @@ def dlm_model(ac) -> DlmModel:
     mesh = aircraft_mesh(ac, *cfg.aero.dlm_panels)
     kin_j = beam_spline(ac.beam, mesh.element, mesh.collocation, mesh.normal)
     kin_k = beam_spline(ac.beam, mesh.element, mesh.force_point, mesh.normal)
-    aic = SymmetricAic(mesh, ac.flight.mach, cfg.aero.dlm_kernel)
+    aic = _aic(mesh, ac.flight.mach, cfg.aero.dlm_kernel)
     # steady angle-of-attack loading (uniform unit normalwash), to spread each strip's trim lift
     load = mesh.area * aic.pressure(0.0, np.ones(mesh.n)).real
     lift_share = np.zeros(mesh.n)
