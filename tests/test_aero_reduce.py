@@ -184,3 +184,30 @@ def test_a_plant_is_the_same_bytes_whatever_numpys_global_random_state(bwb_chain
         assert after[0] == before[0] and np.array_equal(after[1], before[1]) and after[2:] == before[2:]
         got.append([x.tobytes() for x in (red.A, red.B, red.C, red.D)])
     assert got[0] == got[1]
+
+
+def test_an_unstable_elastic_block_is_refused_naming_its_mass_case_and_root(monkeypatch):
+    """A balanced reduction needs a stable elastic block: the error gives the most unstable
+    root and, from the chain, the mass case it belongs to (its YAML path)."""
+    import yaml
+
+    from dzvload.aero import config, pipeline
+    from dzvload.aero.aircraft import build_aircraft
+    from dzvload.aero.reduce import BalancedBasis
+    from dzvload.errors import ModelError
+
+    a = np.array([[-1.0, 0.0, 0.0], [0.0, 0.2, 3.0], [0.0, -3.0, 0.2]])   # roots -1 and 0.2 +- 3i
+    b, c = np.ones((3, 1)), np.ones((1, 3))
+    with pytest.raises(ModelError, match=r"^reduce: the elastic block is not stable: a root at 0\.2 \+- 3i 1/s"):
+        BalancedBasis(a, b, c, np.zeros((1, 1)))
+
+    def unstable(*args, **kwargs):
+        return BalancedBasis(a, b, c, np.zeros((1, 1)))
+
+    raw = yaml.safe_load(open(config.default_config_path()))
+    raw["rfa"] = {"method": "minimum_state", "n_lag": 8}      # a state space in a second
+    cfg = config.parse(raw)
+    monkeypatch.setattr(pipeline, "reduce_keep", unstable)
+    with pytest.raises(ModelError, match=r"^mass case 4 \(mass_cases\[3\]\): reduce: the elastic block is not stable: "
+                                         r"a root at 0\.2 \+- 3i"):
+        pipeline.build_case(build_aircraft(cfg), pipeline.select_cases(cfg, 4)[0], 30)

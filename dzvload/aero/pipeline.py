@@ -14,7 +14,7 @@ from dzvload.aero.config import AircraftFem, MassCase
 from dzvload.aero.gafs import Gaf, compute_gaf, quasi_steady_slopes
 from dzvload.aero.reduce import Reduction, reduce_keep, reduce_modal, response_error
 from dzvload.aero.trim import TrimResult, element_cut_rows, trim
-from dzvload.errors import InputError
+from dzvload.errors import InputError, ModelError
 from dzvload.models.statespace import Plant
 
 
@@ -134,7 +134,6 @@ def search_lags(ac: Aircraft, case: MassCase, modal: ModalModel, tr: TrimResult,
     state space's check (:attr:`MassCaseModel.verification`).
     """
     from dzvload.aero import verify
-    from dzvload.errors import ModelError
 
     w = verify.response_grid()
     exact, reuse, trials, best = None, None, [], None
@@ -236,7 +235,11 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
             n_slow = int(np.sum(modal.omega[modal.n_rigid:] <= FAST_FACTOR * band[1]))
             pre = full if n_slow == modal.n_modes - modal.n_rigid else \
                 reduce_modal(full, full.n_states - 2 * (modal.n_modes - modal.n_rigid - n_slow)).model
-            red = reduce_keep(pre, keep, reduce_states, method, band, w_fast=POLE_LIMIT, nearby=NEARBY_ORDERS)
+            try:
+                red = reduce_keep(pre, keep, reduce_states, method, band, w_fast=POLE_LIMIT, nearby=NEARBY_ORDERS)
+            except ModelError as exc:
+                where = f"mass_cases[{list(cfg.mass_cases).index(case)}]" if case in cfg.mass_cases else "mass case"
+                raise ModelError(where, case.number, message=f"mass case {case.number} ({where}): {exc}") from exc
         err = response_error(full, red.model, np.geomspace(band[0], band[1], 300))
     t6 = time.perf_counter()
     timings = {"modes": t1 - t0, "trim": t2 - t1, "gaf": t3 - t2, "rfa": t4 - t3, "state_space": t5 - t4,

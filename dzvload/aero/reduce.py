@@ -155,8 +155,12 @@ class BalancedBasis:
 
         if method not in ("spa", "truncate"):
             raise InputError("--method", method, "spa or truncate")
-        if np.max(np.linalg.eigvals(a).real) >= 0:
-            raise ModelError("reduce", None, "the elastic block is not stable (flutter or divergence at this q)")
+        roots = np.linalg.eigvals(a)
+        if np.max(roots.real) >= 0:
+            r = roots[np.argmax(roots.real)]
+            raise ModelError("reduce", None, f"the elastic block is not stable: a root at {r.real:.3g} "
+                             f"{'+-' if r.imag else '+'} {abs(r.imag):.4g}i 1/s (flutter or divergence at this q, "
+                             "or the rational fit's extrapolation)")
         self.n, self.method, self.d = a.shape[0], method, d
         # diagonal similarity (exact powers of 2) against the bad scaling of modal/lag coordinates
         _, (sc, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
