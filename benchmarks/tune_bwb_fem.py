@@ -1,29 +1,32 @@
 """Tune the outer wing of bwb_fem.yaml so that mass case 4's eta_z-law response with the SAS in the
-loop (pilot -> eta_z_law, the 32-state plant of the study with the SAS gains designed on it) peaks at
-5.94 and 12.58 rad/s (Fig. 7 of the paper: the "original aircraft" of the paper is the SAS aircraft,
-section 5). Tunes physical inputs, never outputs:
+loop (pilot -> eta_z_law, the plant of the study with the SAS gains designed on it) peaks at 5.94 and
+12.58 rad/s (Fig. 7 of the paper: the "original aircraft" of the paper is the SAS aircraft, section 5).
+Tunes physical inputs, never outputs:
 
-* the non-structural mass of the outer wing [kg/m^2] (leading/trailing-edge devices, systems), on top
-  of the box structure (900 / 150 kg/m at root / tip; the torsional inertia scales with the mass):
-  it sets the first wing mode, which aerodynamics stiffens (in vacuo about 3.5 rad/s) and plunge
-  damping damps (zeta ~ 0.15), so that the bending stiffness alone cannot place it;
-* the out-of-plane bending stiffness of the outer wing (a factor on both stations): it sets the
-  second wing mode.
+* a factor on the outer wing's mass per length, box structure and non-structural mass together
+  (both stations' ``mass`` and ``i_torsion``; the fuel tanks are not changed): it sets the first
+  wing mode, which the aerodynamics stiffens much more than the structure does (on the doublet
+  lattice the first peak moves by 0.1 % for 30 % more EI_out and by 12 % for 30 % less mass), so
+  that the bending stiffness cannot place it;
+* a factor on the outer wing's out-of-plane bending stiffness (both stations): it sets the second
+  wing mode.
 
 The centre-body box's EI_out is not tuned here; it sets the third peak (about 23 rad/s, a mode with
 centre-body bending), which at x2.57 of the initial estimate was larger than the first peak (unlike
 Fig. 7); the file has x1.54, where the two dominant closed-loop peaks are the targets.
 
-Each iteration rebuilds mass case 4 (full model and the shipped reduced plant: REDUCE_STATES states
-by balanced singular perturbation, as `dzvload model build --reduce 40 --sas` writes it), designs its SAS
-(dzvload.models.laws.design_sas_gains_full) and finds the closed loop's peaks, each tracked in its own
-window ([3, 9] and [9, 18] rad/s, the highest local maximum inside). Newton on (mass, log stiffness),
-finite-difference Jacobian, steps limited. At the end the open-loop peaks, the aeroelastic poles and
-the closed loop's dominant peaks are printed. Exit code 1 when it does not converge.
+Each iteration rebuilds mass case 4 (full model and the reduced plant of ``--reduce`` states, by
+default the description's ``reduce_states``, by balanced singular perturbation, as ``dzvload model
+build --reduce N --sas`` writes it), designs its
+SAS (dzvload.models.laws.design_sas_gains_full) and finds the closed loop's peaks, each tracked in
+its own window ([3, 9] and [9, 18] rad/s, the highest local maximum inside). Newton on (log mass
+factor, log stiffness factor), finite-difference Jacobian, steps limited (the doublet lattice's
+influence matrices depend on the geometry only, which the tuning does not change: dzvload.aero.dlm
+keeps them). At the end the open-loop peaks, the aeroelastic poles and the closed loop's dominant peaks are
+printed. Exit code 1 when it does not converge.
 
-Usage: python benchmarks/tune_bwb_fem.py [--config FILE] [--case 4] [--reduce 40] [--tol 1e-3]
-Prints the station values to copy into bwb_fem.yaml (or the FILE given, a variant of it: another
-aerodynamic method, say).
+Usage: python benchmarks/tune_bwb_fem.py [--config FILE] [--case 4] [--reduce N] [--tol 1e-3]
+Prints the station values to copy into bwb_fem.yaml (or the FILE given, a variant of it).
 """
 
 from __future__ import annotations
@@ -41,27 +44,27 @@ from dzvload.models.laws import design_sas_gains_full, sas_closed_loop
 from dzvload.models.statespace import response_peaks
 
 TARGET = np.array([5.94, 12.58])
-REDUCE_STATES, REDUCE_METHOD = 40, "spa"     # the shipped plants (dzvload/data/aircraft/bwb_fem)
+REDUCE_METHOD = "spa"                        # the shipped plants (dzvload/data/aircraft/bwb_fem)
 WINDOWS = ((3.0, 9.0), (9.0, 18.0))
-BOX = ((900.0, 16.0), (150.0, 4.0))          # outer-wing box structure [kg/m] and chord [m], root / tip
 
 
-def configured(raw: dict, nsm: float, ei_scale: float) -> dict:
-    """The aircraft with ``nsm`` [kg/m^2] on the outer wing and its EI_out scaled by ``ei_scale``."""
+def configured(raw: dict, mass_scale: float, ei_scale: float) -> dict:
+    """The aircraft with the outer wing's mass per length (and torsional inertia) scaled by
+    ``mass_scale`` and its EI_out by ``ei_scale``."""
     d = copy.deepcopy(raw)
     wing = next(c for c in d["components"] if c["name"] == "wing")
-    for st, (box, chord) in zip(wing["stations"], BOX):
-        mass = box + nsm * chord
-        st["i_torsion"] = float(st["i_torsion"]) * mass / float(st["mass"])
-        st["mass"] = mass
+    for st in wing["stations"]:
+        st["mass"] = float(st["mass"]) * mass_scale
+        st["i_torsion"] = float(st["i_torsion"]) * mass_scale
         st["ei_out"] = float(st["ei_out"]) * ei_scale
     return d
 
 
-def analyse(raw: dict, case: int = 4, reduce_states: int = REDUCE_STATES) -> dict:
+def analyse(raw: dict, case: int = 4, reduce_states: int | None = None) -> dict:
     """Mass case ``case``: the study's plant, its SAS and the closed loop's eta_z-law peaks."""
     cfg = config.parse(raw)
-    m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0], reduce_states, REDUCE_METHOD)
+    m = build_case(build_aircraft(cfg), [c for c in cfg.mass_cases if c.number == case][0],
+                   reduce_states or cfg.reduce_states, REDUCE_METHOD)
     plant = m.reduced.model
     gains = design_sas_gains_full(plant)
     loop = sas_closed_loop(plant, gains)
@@ -87,32 +90,32 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=None, help="aircraft YAML (default: the packaged bwb_fem.yaml)")
     ap.add_argument("--case", type=int, default=4)
-    ap.add_argument("--reduce", type=int, default=REDUCE_STATES, help="states of the plant (dzvload model build --reduce)")
+    ap.add_argument("--reduce", type=int, default=None,
+                    help="states of the plant (dzvload model build --reduce; default: the description's reduce_states)")
     ap.add_argument("--tol", type=float, default=1e-3, help="relative tolerance on both peaks (the SAS redesign "
                     "of every evaluation makes the peaks move by ~1e-3 from step to step below that)")
     args = ap.parse_args(argv)
     raw = yaml.safe_load(open(args.config or config.default_config_path()))
-    wing = next(c for c in raw["components"] if c["name"] == "wing")
-    x = np.array([(float(wing["stations"][0]["mass"]) - BOX[0][0]) / BOX[0][1], 0.0])   # nsm, log EI scale
-    steps = np.array([1.0, 0.01])
+    x = np.zeros(2)                          # log mass factor, log EI_out factor
+    h = 0.01
     for it in range(12):
-        an = analyse(configured(raw, x[0], np.exp(x[1])), args.case, args.reduce)
+        an = analyse(configured(raw, *np.exp(x)), args.case, args.reduce)
         w = tracked(an)
         r = np.log(TARGET / w)
-        print(f"iter {it}: nsm {x[0]:.4f} kg/m^2, EI_out x{np.exp(x[1]):.5f}; closed-loop peaks {np.round(w, 4)}",
+        print(f"iter {it}: mass x{np.exp(x[0]):.5f}, EI_out x{np.exp(x[1]):.5f}; closed-loop peaks {np.round(w, 4)}",
               flush=True)
         if np.max(np.abs(r)) < args.tol:
             break
-        jac = np.column_stack([np.log(tracked(analyse(configured(raw, *(x + h * e)[:1], np.exp((x + h * e)[1])),
-                                                      args.case, args.reduce)) / w) / h for e, h in zip(np.eye(2), steps)])
+        jac = np.column_stack([np.log(tracked(analyse(configured(raw, *np.exp(x + h * e)), args.case, args.reduce)) / w) / h
+                               for e in np.eye(2)])
         step = np.linalg.solve(jac, r)
-        step *= min(1.0, 8.0 / max(abs(step[0]), 1e-12), 0.3 / max(abs(step[1]), 1e-12))
+        step *= min(1.0, 0.5 / max(np.max(np.abs(step)), 1e-12))
         x = x + step
     else:
         print("not converged")
         return 1
-    d = configured(raw, x[0], np.exp(x[1]))
-    print(f"\nnon-structural mass {x[0]:.4f} kg/m^2, EI_out x{np.exp(x[1]):.6f} of the current file")
+    d = configured(raw, *np.exp(x))
+    print(f"\nouter-wing mass x{np.exp(x[0]):.6f}, EI_out x{np.exp(x[1]):.6f} of the current file")
     for st in next(c for c in d["components"] if c["name"] == "wing")["stations"]:
         print(f"  wing station at {st['axis']}: ei_out: {st['ei_out']:.4e}, mass: {st['mass']:.2f}, "
               f"i_torsion: {st['i_torsion']:.4e}")
