@@ -238,8 +238,8 @@ def build_case(ac: Aircraft, case: MassCase, reduce_states: int | None = None, m
             try:
                 red = reduce_keep(pre, keep, reduce_states, method, band, w_fast=POLE_LIMIT, nearby=NEARBY_ORDERS)
             except ModelError as exc:
-                where = f"mass_cases[{list(cfg.mass_cases).index(case)}]" if case in cfg.mass_cases else "mass case"
-                raise ModelError(where, case.number, message=f"mass case {case.number} ({where}): {exc}") from exc
+                at = f" (mass_cases[{list(cfg.mass_cases).index(case)}])" if case in cfg.mass_cases else ""
+                raise ModelError("mass_cases", case.number, message=f"mass case {case.number}{at}: {exc}") from exc
         err = response_error(full, red.model, np.geomspace(band[0], band[1], 300))
     t6 = time.perf_counter()
     timings = {"modes": t1 - t0, "trim": t2 - t1, "gaf": t3 - t2, "rfa": t4 - t3, "state_space": t5 - t4,

@@ -162,8 +162,9 @@ class _Problem:
 
     Groups: ``"d"`` columns with ``A1, A2`` (free slope), ``"s"`` columns with ``A1, A2``
     whose slope at ``p = 0`` is fixed (``A1 = S0 - D R0^-1 E`` eliminated, see
-    :func:`minimum_state_fit`), ``"c"`` columns without ``A1, A2``; a key ending in ``"r"``
-    holds columns of ``rigid_cols``, weighed by ``rigid_weights`` (the others by ``weights``).
+    :func:`minimum_state_fit`), ``"c"`` columns without ``A1, A2``; each group keyed
+    ``(kind, rigid)``, its columns those of ``rigid_cols`` (weighed by ``rigid_weights``) or the
+    others (weighed by ``weights``).
     """
 
     def __init__(self, ks, q, lags, derivative_cols, slope0=None, weights=None, rigid_weights=None, rigid_cols=None):
@@ -195,8 +196,8 @@ class _Problem:
         lag_f = p[:, None] / (p[:, None] + self.lags[None, :])
         lag_s = lag_f - p[:, None] / self.lags[None, :]          # p/(p+g) - p/g: zero slope at 0
         kinds = {"d": dc & ~sc, "s": sc, "c": ~dc}
-        self.groups = [(g + r, np.flatnonzero(m & (rigid if r else ~rigid)))
-                       for g, m in kinds.items() for r in ("", "r") if np.any(m & (rigid if r else ~rigid))]
+        masks = {(g, r): m & (rigid if r else ~rigid) for g, m in kinds.items() for r in (False, True)}
+        self.groups = [(key, np.flatnonzero(m)) for key, m in masks.items() if np.any(m)]
         self.lmat, self.bases, self.proj = {}, {}, {}
         for g, _ in self.groups:
             cols = [] if self.fixed_a0 else [np.ones_like(p)]
@@ -213,8 +214,8 @@ class _Problem:
                   for g, cols in self.groups}
         self.lpl = {g: self.lmat[g].T @ self.proj[g] @ self.lmat[g] for g, _ in self.groups}
 
-    def _w(self, z, group: str):
-        wt = self.wt_r if group.endswith("r") else self.wt
+    def _w(self, z, group: tuple[str, bool]):
+        wt = self.wt_r if group[1] else self.wt
         if wt is None:
             return z
         return z * wt.reshape((-1,) + (1,) * (z.ndim - 1))
